@@ -1,0 +1,119 @@
+"""One run of a task: the loop with its score and log sinks, and the log's lifecycle.
+
+A completed or Ctrl-C-interrupted run leaves a finalised MCAP whose metadata says which;
+any error removes the unfinished log.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import dataclass
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .analysis import ScoreAccumulator
+from .disturbance import SumOfSines
+from .errors import SimulationError
+from .log import McapLog
+from .loop import Loop, RunResult
+from .pilots import make_pilot
+from .task import Task
+
+_PACKAGES = ("numpy", "scipy", "mcap", "mcap-protobuf-support", "protobuf")
+
+
+def versions() -> dict[str, str]:
+    out = {"simpilot": __version__, "python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = importlib_metadata.version(name)
+        except importlib_metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    result: RunResult
+    scores: dict[str, np.ndarray]  # per replica, over the window
+    window_s: tuple[float, float]
+    log_path: Path | None
+    wall_s: float
+
+
+def run_metadata(task: Task, loop: Loop, pilot: str, seed: int, n_replicas: int, duration_s: float) -> dict[str, str]:
+    """Everything needed to reproduce the run (no wall-clock time: same seed, same bytes)."""
+    d = task.disturbance
+    meta = {
+        "task_path": str(task.path),
+        "task_toml": task.text,
+        "aircraft_path": str(task.aircraft.path),
+        "aircraft_toml": task.aircraft.text,
+        "pilot": pilot,
+        "seed": str(seed),
+        "rng": "numpy.random.default_rng(seed).spawn(2) -> (disturbance, pilot)",
+        "dt_s": repr(task.dt_s),
+        "n_replicas": str(n_replicas),
+        "duration_s": repr(duration_s),
+        "run_in_s": repr(task.run_in_s),
+        "disturbance": d.kind,
+        "signal_units": json.dumps(dict(zip(task.signal_names, task.signal_units))),
+        "versions": json.dumps(versions(), sort_keys=True),
+    }
+    if isinstance(loop.disturbance, SumOfSines):
+        s = task.sines
+        meta["sines"] = json.dumps({
+            "harmonics": s.harmonics.tolist(),
+            "omega_rad_s": s.omega_rad_s.tolist(),
+            "amplitude": s.amplitude.tolist(),
+            "period_s": s.period_s,
+            "phases_rad": loop.disturbance.phases.tolist(),
+        })
+    return meta
+
+
+def run(
+    task: Task,
+    pilot: str,
+    *,
+    n_replicas: int = 1,
+    seed: int = 0,
+    duration_s: float | None = None,
+    realtime: bool = False,
+    log_path: str | Path | None = None,
+) -> RunOutcome:
+    duration = task.duration_s if duration_s is None else duration_s
+    if not duration > task.run_in_s:
+        raise SimulationError(
+            f"duration {duration:g} s must exceed the task's run-in of {task.run_in_s:g} s "
+            "(scores are taken after it)"
+        )
+    loop = Loop(task, make_pilot(pilot, task))
+    start_tick = int(round(task.run_in_s / task.dt_s))
+    scores = ScoreAccumulator(task, start_tick)
+    log = None
+    if log_path is not None:
+        # the metadata (which holds the phases drawn at reset) is written when the log is finished
+        log = McapLog(log_path, task.signal_names, task.dt_s, n_replicas)
+    sinks = (scores,) if log is None else (scores, log)
+    t0 = time.perf_counter()
+    try:
+        result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime, sinks=sinks)
+    except BaseException:
+        if log is not None:
+            log.abort()
+        raise
+    wall = time.perf_counter() - t0
+    path = None
+    if log is not None:
+        meta = run_metadata(task, loop, pilot, seed, n_replicas, duration)
+        if result.timing is not None:
+            meta["realtime"] = result.timing.summary()
+        path = log.finish(result.status, meta, None if result.timing is None else result.timing.lateness_s)
+    window = (task.run_in_s, result.time_s)
+    return RunOutcome(result, scores.results(task), window, path, wall)

@@ -1,0 +1,190 @@
+"""Linear time-invariant models and their exact discretisation.
+
+A `StateSpace` is x' = A x + B u + E w, y = C x + D u, with a name and unit for
+every state, input, noise and output. `zoh` discretises it exactly for a
+zero-order-held input with an optional pure input delay; `noise_covariance`
+gives the exact discrete covariance of continuous white noise (Van Loan 1978).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A named quantity with its unit and a one-line description."""
+
+    name: str
+    unit: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """x' = A x + B u + E w,  y = C x + D u  (w: white noise inputs)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    E: np.ndarray
+    states: tuple[Signal, ...]
+    inputs: tuple[Signal, ...]
+    outputs: tuple[Signal, ...]
+    noises: tuple[Signal, ...]
+
+    def __post_init__(self) -> None:
+        n, m, p, q = len(self.states), len(self.inputs), len(self.outputs), len(self.noises)
+        for label, mat, shape in (
+            ("A", self.A, (n, n)),
+            ("B", self.B, (n, m)),
+            ("C", self.C, (p, n)),
+            ("D", self.D, (p, m)),
+            ("E", self.E, (n, q)),
+        ):
+            if mat.shape != shape:
+                raise ConfigError(f"matrix {label} has shape {mat.shape}, expected {shape}")
+            if not np.all(np.isfinite(mat)):
+                raise ConfigError(f"matrix {label} has non-finite entries")
+        for label, group in (
+            ("state", self.states),
+            ("input", self.inputs),
+            ("output", self.outputs),
+            ("noise", self.noises),
+        ):
+            names = [s.name for s in group]
+            dup = {x for x in names if names.count(x) > 1}
+            if dup:
+                raise ConfigError(f"duplicate {label} name(s): {', '.join(sorted(dup))}")
+
+    @property
+    def state_names(self) -> list[str]:
+        return [s.name for s in self.states]
+
+    @property
+    def input_names(self) -> list[str]:
+        return [s.name for s in self.inputs]
+
+    @property
+    def output_names(self) -> list[str]:
+        return [s.name for s in self.outputs]
+
+    def eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A)
+
+    def output_index(self, names: list[str], what: str = "output") -> list[int]:
+        """Indices of the named outputs; an unknown name is a ConfigError listing the known ones."""
+        return _indices(self.output_names, names, what)
+
+    def state_index(self, names: list[str], what: str = "state") -> list[int]:
+        return _indices(self.state_names, names, what)
+
+    def input_index(self, names: list[str], what: str = "input") -> list[int]:
+        return _indices(self.input_names, names, what)
+
+    def frequency_response(self, omega_rad_s: np.ndarray, output: str, input_: str) -> np.ndarray:
+        """SISO frequency response y/u at s = j omega (other inputs zero)."""
+        i = self.output_index([output])[0]
+        j = self.input_index([input_])[0]
+        n = self.A.shape[0]
+        eye = np.eye(n)
+        return np.array(
+            [
+                self.C[i] @ np.linalg.solve(1j * w * eye - self.A, self.B[:, j]) + self.D[i, j]
+                for w in np.atleast_1d(omega_rad_s)
+            ]
+        )
+
+
+def _indices(known: list[str], names: list[str], what: str) -> list[int]:
+    lookup = {name: i for i, name in enumerate(known)}
+    missing = [n for n in names if n not in lookup]
+    if missing:
+        raise ConfigError(
+            f"unknown {what} {', '.join(repr(m) for m in missing)}; known: {', '.join(known)}"
+        )
+    return [lookup[n] for n in names]
+
+
+def _held_input_integral(A: np.ndarray, B: np.ndarray, t: float) -> np.ndarray:
+    """int_0^t e^{A s} ds B, from the exponential of [[A, B], [0, 0]]."""
+    n, m = B.shape
+    if t == 0.0:
+        return np.zeros((n, m))
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    return scipy.linalg.expm(M * t)[:n, n:]
+
+
+@dataclass(frozen=True)
+class DiscreteZOH:
+    """Exact sampled system for a held input delayed by tau_j = d_j dt - eps_j (0 <= eps_j < dt):
+
+    x[k+1] = Phi x[k] + sum_j (G_late[:, j] u_j[k - d_j] + G_early[:, j] u_j[k - d_j + 1]),
+    and at the sampling instant u_j(t_k - tau_j) = u_j[k - d_j].
+    """
+
+    Phi: np.ndarray
+    G_late: np.ndarray
+    G_early: np.ndarray
+    delay_ticks: np.ndarray
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float, input_delay_s=0.0) -> DiscreteZOH:
+    """Zero-order-hold discretisation, exact for any delay (integer or fractional ticks).
+
+    Over [k dt, (k+1) dt) the delayed held input equals u[k-d] for the first dt - eps
+    and u[k-d+1] for the last eps, so G_late = e^{A eps} F(dt - eps), G_early = F(eps),
+    F(t) = int_0^t e^{As} ds B.
+    """
+    if not dt > 0:
+        raise ConfigError(f"time step dt must be > 0, got {dt}")
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    n, m = B.shape
+    delays = np.broadcast_to(np.asarray(input_delay_s, float), (m,))
+    if np.any(delays < 0) or not np.all(np.isfinite(delays)):
+        raise ConfigError(f"input delays must be finite and >= 0, got {delays}")
+    # ceil with a tolerance so that 0.32 s at 0.01 s is exactly 32 ticks
+    ticks = np.ceil(delays / dt - 1e-9).astype(int)
+    eps = np.clip(ticks * dt - delays, 0.0, None)
+    Phi = scipy.linalg.expm(A * dt)
+    G_late = np.zeros((n, m))
+    G_early = np.zeros((n, m))
+    for j in range(m):
+        b = B[:, [j]]
+        if eps[j] < 1e-12:
+            G_late[:, j] = _held_input_integral(A, b, dt)[:, 0]
+        else:
+            G_late[:, j] = (scipy.linalg.expm(A * eps[j]) @ _held_input_integral(A, b, dt - eps[j]))[:, 0]
+            G_early[:, j] = _held_input_integral(A, b, eps[j])[:, 0]
+    return DiscreteZOH(Phi, G_late, G_early, ticks)
+
+
+def noise_covariance(A: np.ndarray, E: np.ndarray, W: np.ndarray, dt: float) -> np.ndarray:
+    """Q = int_0^dt e^{As} E W E' e^{A's} ds: covariance of the state increment over one step
+    driven by continuous white noise of intensity W (Van Loan's method)."""
+    n = A.shape[0]
+    G = E @ np.atleast_2d(W) @ E.T
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = G
+    M[n:, n:] = A.T
+    F = scipy.linalg.expm(M * dt)
+    Q = F[n:, n:].T @ F[:n, n:]
+    return 0.5 * (Q + Q.T)
+
+
+def stationary_covariance(A: np.ndarray, E: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """X solving A X + X A' + E W E' = 0 (A must be Hurwitz)."""
+    if np.max(np.linalg.eigvals(A).real) >= 0:
+        raise ConfigError("stationary covariance needs a stable system")
+    X = scipy.linalg.solve_continuous_lyapunov(A, -E @ np.atleast_2d(W) @ E.T)
+    return 0.5 * (X + X.T)

@@ -1,0 +1,118 @@
+"""The command line: runs, summaries, one-line errors, Ctrl-C."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from simpilot.cli import main
+from simpilot.log import read_log
+from tests.conftest import AIRCRAFT, ROOT, TASK, write_variant
+
+
+def run_cli(capsys, *args):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_run_prints_scores_with_ci_and_writes_a_log(capsys, tmp_path):
+    log = tmp_path / "r.mcap"
+    code, out, err = run_cli(capsys, "run", TASK, "--replicas", 5, "--duration", 30, "--seed", 3, "--log", log)
+    assert code == 0, err
+    for name in ("mu_error_deg", "lambda_deg", "los_deg", "delta_ep_in", "delta_ap_in"):
+        assert name in out
+    assert "95% CI" in out and "[" in out
+    got = read_log(log)
+    assert got["mu_error_deg"].shape == (5, 3000) and got.metadata["seed"] == "3"
+
+
+def test_run_without_log(capsys, tmp_path):
+    os.chdir(tmp_path)
+    code, out, _ = run_cli(capsys, "run", TASK, "--pilot", "none", "--duration", 21, "--no-log")
+    assert code == 0 and "log:" not in out and not (tmp_path / "logs").exists()
+
+
+def test_info_shows_eigenvalues_beside_the_printed_ones(capsys):
+    code, out, _ = run_cli(capsys, "info", AIRCRAFT)
+    assert code == 0
+    assert "-5.5626" in out and "-5.563" in out and "rel" in out
+    code, out, _ = run_cli(capsys, "info", TASK)
+    assert code == 0 and "sum of 13 sines" in out and "eigenvalues" in out
+
+
+def one_line_error(capsys, *args):
+    code, out, err = run_cli(capsys, *args)
+    assert code == 2
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("simpilot: error:"), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_missing_file(capsys, tmp_path):
+    assert "no such file" in one_line_error(capsys, "run", tmp_path / "nope.toml")
+
+
+def test_malformed_toml(capsys, tmp_path):
+    path = write_variant(tmp_path, TASK, 'dt_s = 0.01', 'dt_s = = 0.01')
+    assert "malformed TOML" in one_line_error(capsys, "run", path)
+
+
+def test_unknown_signal(capsys, tmp_path):
+    path = write_variant(tmp_path, TASK, '"lambda_rate_deg_s"]', '"lambda_rate_rad_s"]')
+    msg = one_line_error(capsys, "run", path)
+    assert "unknown display 'lambda_rate_rad_s'" in msg
+
+
+def test_non_finite_entry(capsys, tmp_path):
+    path = write_variant(tmp_path, AIRCRAFT, "q = 6.770e2", "q = nan")
+    msg = one_line_error(capsys, "info", path)
+    assert "'q'" in msg and "not finite" in msg
+
+
+def test_negative_dt(capsys, tmp_path):
+    path = write_variant(tmp_path, TASK, "dt_s = 0.01", "dt_s = -0.01")
+    assert "'dt_s' = -0.01 must be > 0" in one_line_error(capsys, "run", path)
+
+
+def test_unknown_matrix_column(capsys, tmp_path):
+    path = write_variant(tmp_path, AIRCRAFT, "theta = -6.670e-2\nphi = 3.040e1", "theta = -6.670e-2\nphy = 3.040e1")
+    msg = one_line_error(capsys, "info", path)
+    assert "unknown state 'phy' in A row 'w'" in msg
+
+
+def test_bad_run_arguments(capsys):
+    assert "replicas" in one_line_error(capsys, "run", TASK, "--replicas", 0)
+    assert "run-in" in one_line_error(capsys, "run", TASK, "--duration", 5)
+
+
+def test_ctrl_c_leaves_a_finalised_log(tmp_path):
+    log = tmp_path / "rt.mcap"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "simpilot.cli", "run", str(TASK), "--realtime", "--duration", "60", "--log", str(log)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.time() + 60
+    while not log.with_name(log.name + ".partial").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in out and "Traceback" not in err
+    got = read_log(log)
+    assert got.metadata["status"] == "interrupted"
+    n = got["mu_error_deg"].shape[1]
+    assert 50 < n < 6000 and got.lateness_s.shape == (n,)
+    assert not log.with_name(log.name + ".partial").exists()
+
+
+@pytest.mark.parametrize("args", [["run"], ["nonsense"]])
+def test_usage_errors_exit_2(args):
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    assert exc.value.code == 2

@@ -1,0 +1,85 @@
+"""The reticle disturbance: sines' frequencies and power, consistency of the states, seeds."""
+
+import numpy as np
+import pytest
+
+from simpilot.disturbance import FilteredNoise, SumOfSines, design_sines
+
+
+def band_power_closed_form(lo, hi, k=0.433**2, a=0.25, b=0.5):
+    """(1/pi) int k / ((w^2 + a^2)(w^2 + b^2)) dw by partial fractions."""
+    prim = lambda w: k / (b**2 - a**2) * (np.arctan(w / a) / a - np.arctan(w / b) / b)  # noqa: E731
+    return (prim(hi) - prim(lo)) / np.pi
+
+
+def test_sines_frequencies_are_distinct_harmonics(task):
+    s = task.sines
+    assert len(s.omega_rad_s) == 13
+    w0 = 2 * np.pi / 81.92
+    np.testing.assert_allclose(s.omega_rad_s / w0, s.harmonics, rtol=1e-12)
+    assert np.all(np.diff(s.harmonics) > 0) and s.harmonics[0] == 1
+    # the top sine sits at the band edge holding band_power_fraction of the variance
+    edge = task.shaping_filter.band_edge(task.disturbance.band_power_fraction)
+    assert s.omega_rad_s[-1] == pytest.approx(edge, abs=w0)
+    assert band_power_closed_form(0, edge) == pytest.approx(0.999 * band_power_closed_form(0, np.inf), rel=1e-8)
+
+
+def test_sines_power_matches_filter(task):
+    s = task.sines
+    for i in range(13):
+        lo, hi = s.band_edges_rad_s[i], s.band_edges_rad_s[i + 1]
+        assert s.amplitude[i] ** 2 / 2 == pytest.approx(band_power_closed_form(lo, hi), rel=1e-7)
+    assert s.variance == pytest.approx(task.shaping_filter.variance(), rel=1e-9)
+
+
+def test_sum_of_sines_states_are_consistent(task):
+    """pipper(t) = sum a sin(w t + phi) exactly; the states satisfy the filter's own
+    equation pip2' = pip1 - 0.5 pip2 and the window variance equals the design."""
+    s, dt = task.sines, task.dt_s
+    dist = SumOfSines(task.shaping_filter, s, dt)
+    rng = np.random.default_rng(5)
+    x = [dist.reset(rng, 2)]
+    x += [dist.step() for _ in range(8191)]
+    x = np.array(x)  # (ticks, replicas, 2)
+    t = np.arange(8192) * dt
+    pipper = np.sin(t[:, None] * s.omega_rad_s + dist.phases[0]) @ s.amplitude
+    np.testing.assert_allclose(x[:, 0, 1], pipper, atol=1e-12)
+    rate = np.cos(t[:, None] * s.omega_rad_s + dist.phases[0]) @ (s.amplitude * s.omega_rad_s)
+    np.testing.assert_allclose(x[:, 0, 0] - 0.5 * x[:, 0, 1], rate, atol=1e-12)
+    assert np.mean(x[:, :, 1] ** 2, axis=0) == pytest.approx([s.variance] * 2, rel=1e-10)
+
+
+def test_sum_of_sines_phases_follow_the_seed(task):
+    a = SumOfSines(task.shaping_filter, task.sines, task.dt_s)
+    b = SumOfSines(task.shaping_filter, task.sines, task.dt_s)
+    a.reset(np.random.default_rng(11), 3)
+    b.reset(np.random.default_rng(11), 3)
+    np.testing.assert_array_equal(a.phases, b.phases)
+    b.reset(np.random.default_rng(12), 3)
+    assert not np.allclose(a.phases, b.phases)
+    assert np.all((a.phases >= 0) & (a.phases < 2 * np.pi))
+
+
+def test_filtered_noise_is_stationary_with_the_filter_variance(task):
+    """Many replicas, two time points: sample variance of the pipper within a 99.9% chi-square
+    interval of the Lyapunov variance, at t = 0 and after 30 s."""
+    from scipy import stats
+
+    n = 4000
+    dist = FilteredNoise(task.shaping_filter, task.dt_s)
+    x0 = dist.reset(np.random.default_rng(3), n)[:, 1].copy()
+    for _ in range(3000):
+        x = dist.step()
+    var = task.shaping_filter.variance()
+    lo, hi = stats.chi2.ppf([0.0005, 0.9995], n - 1) / (n - 1)
+    for sample in (x0, x[:, 1]):
+        assert lo * var < sample.var(ddof=1) < hi * var
+
+
+def test_design_rejects_bad_parameters(task):
+    from simpilot.errors import ConfigError
+
+    with pytest.raises(ConfigError):
+        design_sines(task.shaping_filter, 0, 81.92, 0.99)
+    with pytest.raises(ConfigError):
+        design_sines(task.shaping_filter, 13, 81.92, 1.5)

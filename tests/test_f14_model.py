@@ -1,0 +1,82 @@
+"""The rebuilt F-14 model against the numbers printed in seed 000, Appendix C."""
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
+
+from simpilot.vehicles import match_eigenvalues
+
+
+def test_eigenvalues_match_fig_c3(aircraft):
+    comp, printed = match_eigenvalues(aircraft.model.eigenvalues(), aircraft.reference_eigenvalues)
+    assert len(printed) == 16
+    big = np.abs(printed) > 0.01
+    rel = np.abs(comp - printed)[big] / np.abs(printed[big])
+    assert rel.max() < 0.01, rel
+    assert np.abs(comp - printed)[~big].max() < 5e-4
+
+
+def test_B_matches_fig_c2(aircraft):
+    m = aircraft.model
+    assert len(aircraft.reference_B) == 6
+    for row in aircraft.reference_B:
+        i = m.state_index([row.name])[0]
+        for inp, printed in row.inputs.items():
+            value = m.B[i, m.input_index([inp])[0]]
+            assert abs(value - printed) <= 1e-3 * abs(printed) + 1e-6, (row.name, inp, value, printed)
+    # rows without surface or SAS input stay zero
+    for name in ("pip1", "pip2", "theta", "phi", "pit1", "yaw1", "vt", "wt", "lambda", "mu"):
+        assert not np.any(m.B[m.state_index([name])[0]])
+
+
+def test_composed_outputs_match_printed_rows(aircraft):
+    """az, ay, LOS rates and mu-error rate: composed from C.1 rows and the SAS laws,
+    compared with the C.2/C.3 rows the loader never reads."""
+    m = aircraft.model
+    assert len(aircraft.reference_outputs) == 5
+    for ref in aircraft.reference_outputs:
+        i = m.output_index([ref.name])[0]
+        expected = np.zeros(len(m.states))
+        for s, v in ref.states.items():
+            expected[m.state_index([s])[0]] = v
+        np.testing.assert_allclose(m.C[i], expected, rtol=2e-3, atol=1e-4, err_msg=ref.name)
+        for s, v in ref.inputs.items():  # feedthrough only where printed independently
+            assert m.D[i, m.input_index([s])[0]] == pytest.approx(v, rel=2e-3), (ref.name, s)
+
+
+def test_pitch_washout_identified_from_eigenvalues(aircraft):
+    """Repeat the identification the aircraft file records: a minimises the relative
+    eigenvalue error over |lambda| > 0.01 with pit1' = -a (q + pit1)."""
+    m = aircraft.model
+    iq, ip = m.state_index(["q", "pit1"])
+    a_file = -m.A[ip, ip]
+    printed = aircraft.reference_eigenvalues
+
+    def cost(a):
+        A = m.A.copy()
+        A[ip, iq] = A[ip, ip] = -a
+        comp, pr = match_eigenvalues(np.linalg.eigvals(A), printed)
+        big = np.abs(pr) > 0.01
+        return np.sum((np.abs(comp - pr)[big] / np.abs(pr[big])) ** 2)
+
+    res = minimize_scalar(cost, bounds=(0.05, 1.0), method="bounded", options={"xatol": 1e-7})
+    assert abs(res.x - a_file) < 5e-4
+    assert cost(a_file) < 0.5 * cost(a_file * 1.05) and cost(a_file) < 0.5 * cost(a_file * 0.95)
+
+
+def test_pipper_filter_gives_unit_variance(task):
+    # 0.433^2 / (2 ab (a + b)) with a = 0.25, b = 0.5: the closed form of the filter variance
+    closed_form = 0.433**2 / (2 * 0.25 * 0.5 * 0.75)
+    assert abs(task.shaping_filter.variance() - closed_form) < 1e-12
+
+
+def test_display_rows(aircraft):
+    m = aircraft.model
+    mu_err = m.C[m.output_index(["mu_error_deg"])[0]]
+    assert mu_err[m.state_index(["mu"])[0]] == np.float64(57.29578)
+    assert mu_err[m.state_index(["pip2"])[0]] == -1.0
+    # the display rate is the time derivative of the display (no noise term, no feedthrough)
+    rate = m.C[m.output_index(["mu_error_rate_deg_s"])[0]]
+    np.testing.assert_allclose(rate, mu_err @ m.A, atol=1e-12)
+    assert not np.any(m.D[m.output_index(["mu_error_deg", "mu_error_rate_deg_s", "lambda_deg", "lambda_rate_deg_s"])])
+

@@ -1,0 +1,52 @@
+"""Exact discretisation against closed forms."""
+
+import numpy as np
+import pytest
+
+from simpilot.errors import ConfigError
+from simpilot.statespace import noise_covariance, stationary_covariance, zoh
+
+H = 0.01
+
+
+def test_zoh_first_order_closed_form():
+    a, b = -3.0, 2.0
+    d = zoh(np.array([[a]]), np.array([[b]]), H)
+    assert d.Phi[0, 0] == pytest.approx(np.exp(a * H), rel=1e-14)
+    assert d.G_late[0, 0] == pytest.approx((np.exp(a * H) - 1) / a * b, rel=1e-12)
+    assert d.delay_ticks[0] == 0 and d.G_early[0, 0] == 0
+
+
+def test_zoh_double_integrator_closed_form():
+    d = zoh(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), H)
+    np.testing.assert_allclose(d.Phi, [[1, H], [0, 1]], atol=1e-15)
+    np.testing.assert_allclose(d.G_late[:, 0], [H**2 / 2, H], rtol=1e-12)
+
+
+@pytest.mark.parametrize("tau", [0.0137, 0.004, 0.2, 0.32])
+def test_zoh_with_delay_closed_form(tau):
+    """x' = a x + b u(t - tau): with tau = d h - eps, the held input splits each step into
+    dt - eps of u[k-d] and eps of u[k-d+1]."""
+    a, b = -2.0, 1.5
+    d = zoh(np.array([[a]]), np.array([[b]]), H, tau)
+    ticks = int(np.ceil(tau / H - 1e-9))
+    eps = ticks * H - tau
+    assert d.delay_ticks[0] == ticks
+    F = lambda t: (np.exp(a * t) - 1) / a * b  # noqa: E731
+    assert d.G_late[0, 0] == pytest.approx(np.exp(a * eps) * F(H - eps), rel=1e-10, abs=1e-16)
+    assert d.G_early[0, 0] == pytest.approx(F(eps), rel=1e-10, abs=1e-16)
+
+
+def test_noise_covariance_closed_form():
+    a, e, w = -1.5, 0.7, 2.0
+    q = noise_covariance(np.array([[a]]), np.array([[e]]), np.array([[w]]), H)
+    assert q[0, 0] == pytest.approx(w * e**2 * (np.exp(2 * a * H) - 1) / (2 * a), rel=1e-12)
+    x = stationary_covariance(np.array([[a]]), np.array([[e]]), np.array([[w]]))
+    assert x[0, 0] == pytest.approx(w * e**2 / (-2 * a), rel=1e-12)
+
+
+def test_zoh_rejects_bad_steps():
+    with pytest.raises(ConfigError, match="dt must be > 0"):
+        zoh(np.eye(1), np.eye(1), -0.01)
+    with pytest.raises(ConfigError, match="delays"):
+        zoh(np.eye(1), np.eye(1), 0.01, -0.1)
