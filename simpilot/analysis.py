@@ -27,15 +27,15 @@ class ScoreAccumulator:
         names = task.signal_names
         self.scores = task.scores
         self.start_tick = start_tick
-        self._columns = sorted({names.index(s) for sc in task.scores for s in sc.signals})
-        self._where = {c: i for i, c in enumerate(self._columns)}
+        self.columns = tuple(sorted({names.index(s) for sc in task.scores for s in sc.signals}))
+        self._where = {c: i for i, c in enumerate(self.columns)}
         self._sum = None
         self.n_ticks = 0
 
-    def record(self, k: int, signals: np.ndarray) -> None:
+    def record(self, k: int, values: np.ndarray) -> None:
         if k < self.start_tick:
             return
-        sq = signals[:, self._columns] ** 2
+        sq = values**2
         self._sum = sq if self._sum is None else self._sum + sq
         self.n_ticks += 1
 

@@ -104,6 +104,8 @@ def _encode(fields: list[Field], count: int, columns: dict[str, np.ndarray]) -> 
 class McapLog:
     """Loop sink writing every signal of every replica at every tick."""
 
+    columns = None
+
     def __init__(self, path: str | Path, signal_names: list[str], dt_s: float, n_replicas: int,
                  block_ticks: int = 100):
         self.path = Path(path)

@@ -8,6 +8,7 @@ arrays shaped (n_replicas, n). Per tick k (t_k = k dt):
           display with feedthrough sees the control held since the last tick)
 3. u_k  : pilot.step(y_k), held constant over [t_k, t_{k+1}) (zero-order hold)
 4. sinks: signals_k = [all outputs at (x_k, d_k, u_k), u_k] to the log and the scores
+          (only the columns some sink reads are computed)
 5. x_{k+1} = Phi x_k + G u_k (exact ZOH), d_{k+1} = disturbance.step()
 
 Headless runs go as fast as possible; real-time runs wait for each tick's wall-clock
@@ -44,8 +45,11 @@ class Pilot(Protocol):
 
 
 class Sink(Protocol):
-    def record(self, k: int, signals: np.ndarray) -> None:
-        """signals: (n_replicas, n_signals) at tick k, in `Task.signal_names` order."""
+    #: the signal columns (indices into `Task.signal_names`) the sink reads, or None for all
+    columns: tuple[int, ...] | None
+
+    def record(self, k: int, values: np.ndarray) -> None:
+        """values: (n_replicas, len(columns)) at tick k, in `columns` order (all signals if None)."""
         ...
 
 
@@ -133,6 +137,13 @@ class Loop:
         u = np.zeros((n_replicas, self.n_inputs))
         Cv, Cd, Du = self._disp
         Sv, Sd, Su = self._sig
+        groups: dict[tuple[int, ...] | None, list] = {}
+        for sink in sinks:
+            groups.setdefault(sink.columns, []).append(sink)
+        plans = [
+            (tuple(M if cols is None else M[:, list(cols)].copy() for M in self._sig), members)
+            for cols, members in groups.items()
+        ]
         check_every = max(1, int(round(1.0 / self.dt)))
         lateness = np.zeros(n_ticks) if realtime else None
         self._stop = False
@@ -153,12 +164,12 @@ class Loop:
                 y = x @ Cv + d @ Cd + u @ Du
                 u = np.zeros_like(u)
                 u[:, self._control_index] = self.pilot.step(y)
-                if sinks or k % check_every == 0:
-                    signals = x @ Sv + d @ Sd + u @ Su
-                    if k % check_every == 0:
-                        self._check(signals, k)
-                    for sink in sinks:
-                        sink.record(k, signals)
+                if k % check_every == 0:
+                    self._check(x @ Sv + d @ Sd + u @ Su, k)
+                for (Pv, Pd, Pu), members in plans:
+                    values = x @ Pv + d @ Pd + u @ Pu
+                    for sink in members:
+                        sink.record(k, values)
                 self.vehicle.step(u)
                 d = self.disturbance.step()
                 k += 1
@@ -182,6 +193,8 @@ class Loop:
 
 class MemoryRecorder:
     """Keeps every signal of every tick: array (n_ticks, n_replicas, n_signals)."""
+
+    columns = None
 
     def __init__(self) -> None:
         self.frames: list[np.ndarray] = []

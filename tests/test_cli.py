@@ -57,32 +57,21 @@ def test_missing_file(capsys, tmp_path):
     assert "no such file" in one_line_error(capsys, "run", tmp_path / "nope.toml")
 
 
-def test_malformed_toml(capsys, tmp_path):
-    path = write_variant(tmp_path, TASK, 'dt_s = 0.01', 'dt_s = = 0.01')
-    assert "malformed TOML" in one_line_error(capsys, "run", path)
-
-
-def test_unknown_signal(capsys, tmp_path):
-    path = write_variant(tmp_path, TASK, '"lambda_rate_deg_s"]', '"lambda_rate_rad_s"]')
-    msg = one_line_error(capsys, "run", path)
-    assert "unknown display 'lambda_rate_rad_s'" in msg
-
-
-def test_non_finite_entry(capsys, tmp_path):
-    path = write_variant(tmp_path, AIRCRAFT, "q = 6.770e2", "q = nan")
-    msg = one_line_error(capsys, "info", path)
-    assert "'q'" in msg and "not finite" in msg
-
-
-def test_negative_dt(capsys, tmp_path):
-    path = write_variant(tmp_path, TASK, "dt_s = 0.01", "dt_s = -0.01")
-    assert "'dt_s' = -0.01 must be > 0" in one_line_error(capsys, "run", path)
-
-
-def test_unknown_matrix_column(capsys, tmp_path):
-    path = write_variant(tmp_path, AIRCRAFT, "theta = -6.670e-2\nphi = 3.040e1", "theta = -6.670e-2\nphy = 3.040e1")
-    msg = one_line_error(capsys, "info", path)
-    assert "unknown state 'phy' in A row 'w'" in msg
+@pytest.mark.parametrize(
+    "source,old,new,command,expected",
+    [
+        ("task", "dt_s = 0.01", "dt_s = = 0.01", "run", "malformed TOML"),
+        ("task", '"lambda_rate_deg_s"]', '"lambda_rate_rad_s"]', "run", "unknown display 'lambda_rate_rad_s'"),
+        ("aircraft", "q = 6.770e2", "q = nan", "info", "entry 'q' is not finite"),
+        ("task", "dt_s = 0.01", "dt_s = -0.01", "run", "'dt_s' = -0.01 must be > 0"),
+        ("aircraft", "theta = -6.670e-2\nphi = 3.040e1", "theta = -6.670e-2\nphy = 3.040e1", "info",
+         "unknown state 'phy' in A row 'w'"),
+        ("task", 'kind = "sum_of_sines"', 'kind = "chirp"', "run", "'kind' = 'chirp' is not one of"),
+    ],
+)
+def test_bad_files(capsys, tmp_path, source, old, new, command, expected):
+    path = write_variant(tmp_path, TASK if source == "task" else AIRCRAFT, old, new)
+    assert expected in one_line_error(capsys, command, path)
 
 
 def test_bad_run_arguments(capsys):

@@ -94,7 +94,9 @@ def test_interrupted_run_is_finalised(task, tmp_path):
     log = McapLog(path, task.signal_names, task.dt_s, 1)
 
     class StopAt:
-        def record(self, k, signals):
+        columns = ()
+
+        def record(self, k, values):
             if k == 250:
                 loop.request_stop()
 

@@ -76,7 +76,9 @@ def test_stop_request_ends_at_a_tick_boundary(task):
     loop = Loop(task, make_pilot("crossover", task))
 
     class StopAt:
-        def record(self, k, signals):
+        columns = ()
+
+        def record(self, k, values):
             if k == 123:
                 loop.request_stop()
 

@@ -102,22 +102,22 @@ class CrossoverPilot:
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         n_ch = len(self.axes)
-        self.x = np.zeros((n_replicas, n_ch))
-        self._history = np.zeros((n_replicas, self._depth, n_ch))  # ring buffer of held errors
+        # channel-major layout (channel, replica): each delayed sample is one contiguous row
+        self.x = np.zeros((n_ch, n_replicas))
+        self._history = np.zeros((self._depth, n_ch, n_replicas))  # ring buffer of held errors
         self._k = 0
         self._u = np.zeros((n_replicas, self.n_controls))
 
     def step(self, displays: np.ndarray) -> np.ndarray:
-        e = displays[:, self._in]
-        slot = self._k % self._depth
-        self._history[:, slot, :] = e
-        late = self._history[:, (self._k - self._ticks) % self._depth, self._channels]
+        k, depth = self._k, self._depth
+        self._history[k % depth] = displays[:, self._in].T
+        late = self._history[(k - self._ticks) % depth, self._channels]
         # e[k-d+1]; for d = 0 its coefficient is zero and the current sample stands in
-        early = self._history[:, (self._k - np.maximum(self._ticks - 1, 0)) % self._depth, self._channels]
-        out = self._c * self.x + self._d * late
-        self.x = self._phi * self.x + self._g_late * late + self._g_early * early
+        early = self._history[(k - np.maximum(self._ticks - 1, 0)) % depth, self._channels]
+        out = self._c[:, None] * self.x + self._d[:, None] * late
+        self.x = self._phi[:, None] * self.x + self._g_late[:, None] * late + self._g_early[:, None] * early
         self._k += 1
-        self._u[:, self._out] = out
+        self._u[:, self._out] = out.T
         return self._u
 
 
