@@ -1,9 +1,10 @@
-"""Command line: ``simpilot run`` and ``simpilot info``. Errors exit 2 with one line."""
+"""Command line: ``simpilot run | info | predict | montecarlo``. Errors exit 2 with one line."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,9 @@ from .analysis import mean_ci
 from .config import read_toml
 from .disturbance import crest_factor
 from .errors import SimpilotError
+from .montecarlo import montecarlo
 from .pilots import PILOTS
+from .pilots.ocm_solver import read_parameters, solve
 from .runner import run
 from .task import DISTURBANCE_KINDS, Task, load_task
 from .vehicles import Aircraft, load_aircraft, match_eigenvalues
@@ -39,6 +42,23 @@ def _parser() -> argparse.ArgumentParser:
 
     i = sub.add_parser("info", help="summarise a task or aircraft file, eigenvalues beside the printed ones")
     i.add_argument("file", type=Path)
+
+    mc = sub.add_parser("montecarlo", help="replicas against the pilot model's steady-state predictions")
+    mc.add_argument("task", type=Path)
+    mc.add_argument("--pilot", default="ocm", choices=sorted(PILOTS))
+    mc.add_argument("--replicas", type=int, default=200)
+    mc.add_argument("--seed", type=int, default=0)
+    mc.add_argument("--run-in", type=float, default=None,
+                    help="seconds before the window (default: long enough for the slowest loop mode)")
+    mc.add_argument("--window", type=float, default=None, help="scoring window, s (default: the task's)")
+    mc.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default="filtered_noise",
+                    help="reticle disturbance (default filtered_noise: the OCM's own model)")
+    mc.add_argument("--tolerance", type=float, default=0.02, help="relative agreement bound (default 0.02)")
+
+    pr = sub.add_parser("predict", help="the OCM's steady-state predictions for a task")
+    pr.add_argument("task", type=Path)
+    pr.add_argument("--variant", default=None, help="a [pilots.ocm.variants.NAME] of the task")
+    pr.add_argument("--all", action="store_true", help="every output, state and control, not just the scores")
     return p
 
 
@@ -123,6 +143,61 @@ def _print_task(task: Task) -> None:
     _print_aircraft(task.aircraft)
 
 
+def _pct(x: float | None) -> str:
+    return "" if x is None else f"{100 * x:+.2f}%"
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    task = load_task(args.task, args.disturbance)
+    rep = montecarlo(task, args.pilot, args.replicas, args.seed, args.run_in, args.window)
+    decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
+    print(f"{task.name}\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
+          f"seed {args.seed}")
+    print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
+    print(f"  MC = sqrt(mean window mean square) [95% CI]; continuous = the model's prediction; "
+          f"discrete = exact statistics of the simulated loop")
+    print(f"  {'score':<14} {'continuous':>10} {'discrete':>10} {'Monte Carlo':>10} {'95% CI':>21} "
+          f"{'MC/cont':>8} {'MC/disc':>8}  agrees (<= {100 * args.tolerance:g}% or in CI)")
+    for c in rep.checks:
+        cont = "" if c.continuous is None else f"{c.continuous:.4g}"
+        disc = "" if c.discrete is None else f"{c.discrete:.4g}"
+        agree = c.agrees(c.continuous, args.tolerance)
+        verdict = "" if agree is None else ("yes" if agree else "NO")
+        print(f"  {c.name:<14} {cont:>10} {disc:>10} {c.mc:>10.4g} {f'[{c.mc_low:.4g}, {c.mc_high:.4g}]':>21} "
+              f"{_pct(c.difference(c.continuous)):>8} {_pct(c.difference(c.discrete)):>8}  {verdict}")
+    return 0
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    task = load_task(args.task)
+    params = read_parameters(task, args.variant)
+    t0 = time.perf_counter()
+    sol = solve(task.aircraft.model, params)
+    wall = time.perf_counter() - t0
+    rms = sol.output_rms()
+    units = dict(zip(task.signal_names, task.signal_units))
+    units.update({s.name: s.unit for s in task.aircraft.model.states})
+    print(f"{task.name}\n  OCM steady state{'' if args.variant is None else f', variant {args.variant}'}: "
+          f"delay {params.delay_s:g} s, observation noise {10 * np.log10(params.observation_noise_ratio):.1f} dB, "
+          f"motor noise {10 * np.log10(params.motor_noise_ratio):.1f} dB, "
+          f"disturbance intensity {params.disturbance_intensity:g}")
+    print(f"  solved in {wall:.3f} s, {sol.iterations} fixed-point iterations")
+    print("  displays (modality, attention, threshold -> describing-function gain, noise intensity):")
+    for d, N, V in zip(params.displays, sol.threshold_gains, np.diag(sol.V_y)):
+        print(f"    {d.name:<22} {d.modality:<8} f={d.attention:<5g} a={d.threshold:<5g} N={N:.3g}  V_y={V:.3g}")
+    print(f"  motor time constants {np.diag(sol.T_N).round(4).tolist()} s (rate weights {sol.rate_weights.round(6).tolist()}), "
+          f"V_u {np.diag(sol.V_u).tolist()}")
+    print("  predicted standard deviations:")
+    for sc in task.scores:
+        value = float(np.sqrt(sum(rms[s] ** 2 for s in sc.signals)))
+        print(f"    sigma {sc.name:<16} {value:.4g} {units[sc.signals[0]]}")
+    if args.all:
+        print("  every output, state and control:")
+        for name, value in rms.items():
+            print(f"    {name:<22} {value:.4g} {units.get(name, '')}")
+    return 0
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     root, _ = read_toml(args.file)
     if root.has("task"):
@@ -137,7 +212,8 @@ def cmd_info(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "info": cmd_info}[args.command](args)
+        commands = {"run": cmd_run, "info": cmd_info, "montecarlo": cmd_montecarlo, "predict": cmd_predict}
+        return commands[args.command](args)
     except SimpilotError as exc:
         print(f"simpilot: error: {exc}", file=sys.stderr)
         return 2

@@ -36,6 +36,8 @@ DIVERGENCE_LIMIT = 1e6
 
 class Pilot(Protocol):
     name: str
+    #: the vehicle outputs the pilot perceives, in the order `step` receives them
+    displays: tuple[str, ...]
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None: ...
 
@@ -100,7 +102,7 @@ class Loop:
         self.dt = task.dt_s
         self.vehicle = LinearVehicle(m.A[np.ix_(iv, iv)], m.B[iv], self.dt)
         self.disturbance = task.make_disturbance()
-        disp = m.output_index(list(task.displays))
+        disp = m.output_index(list(pilot.displays), "display of the pilot")
         self._disp = (m.C[np.ix_(disp, iv)].T.copy(), m.C[np.ix_(disp, idist)].T.copy(), m.D[disp].T.copy())
         n_u = len(m.inputs)
         self._sig = (

@@ -6,10 +6,12 @@ from ..errors import ConfigError
 from ..task import Task
 from .crossover import CrossoverPilot
 from .null import NullPilot
+from .ocm import OcmPilot
 
 PILOTS = {
     "none": NullPilot.from_task,
     "crossover": CrossoverPilot.from_task,
+    "ocm": OcmPilot.from_task,
 }
 
 

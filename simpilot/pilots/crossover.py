@@ -82,6 +82,7 @@ class CrossoverPilot:
     def __init__(self, axes: list[CrossoverAxis], displays: tuple[str, ...], controls: tuple[str, ...], dt: float):
         self.axes = axes
         self.dt = dt
+        self.displays = displays
         self._in = np.array([displays.index(a.display) for a in axes])
         self._out = np.array([controls.index(a.control) for a in axes])
         self.n_controls = len(controls)

@@ -1,0 +1,185 @@
+"""The OCM pilot in the loop: the solved model (`ocm_solver`) realised at the loop rate.
+
+Per tick k (dt, delay tau = d dt exactly):
+
+1. perception: the display sample y[k] plus observation noise v[k] ~ N(0, V_y / dt) enters a
+   d-tick buffer; the pilot perceives y_p[k] = y[k-d] + v[k-d] (zero before t = tau);
+2. prediction and gain: u_c[k] = -Lbar (e^{A1 tau} p[k] + q[k]);
+3. output: the motor-lag state u[k], held over the tick;
+4. updates, each exact for inputs held over the tick:
+   filter    p' = (A1 - K C1) p + B1 u_c(t - tau) + K y_p  ->  p[k+1] = Phi_f p + G_f [u_c[k-d]; y_p[k]],
+   predictor q(t) = int_{t-tau}^t e^{A1 (t-s)} B1 u_c(s) ds  ->  q[k+1] = Phi q + Gam u_c[k] - e^{A1 tau} Gam u_c[k-d],
+   motor     T_N u' + u = u_c + v_u, v_u[k] ~ N(0, V_u / dt)  ->  u[k+1] = Phi_m u + G_m (u_c[k] + v_u[k]).
+
+The internal model assumes the vehicle sees the continuous motor output; the loop holds u[k]
+over each tick. That and the held, sampled noises are the only departures from the
+continuous-time OCM; `discrete_covariance` gives the exact statistics of this discrete loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import ConfigError
+from ..statespace import zoh
+from ..task import Task
+from .ocm_solver import OcmSolution, read_parameters, solve
+
+
+class OcmPilot:
+    name = "ocm"
+
+    def __init__(self, solution: OcmSolution, dt: float, controls: tuple[str, ...]):
+        s = solution
+        self.solution = s
+        self.displays = tuple(d.name for d in s.params.displays)
+        ticks = s.params.delay_s / dt
+        if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
+            raise ConfigError(f"OCM delay {s.params.delay_s} s must be a whole number (>= 1) of ticks of {dt} s")
+        self.d = int(round(ticks))
+        self.dt = dt
+        if tuple(s.params.controls) != tuple(controls):
+            raise ConfigError("OCM controls must be the task's controls in the same order")
+        n1, m = s.A1.shape[0], s.T_N.shape[0]
+        ny = s.C1.shape[0]
+        Mt = scipy.linalg.expm(s.A1 * s.params.delay_s)
+        filt = zoh(s.A1 - s.K @ s.C1, np.hstack([s.B1, s.K]), dt)
+        pred = zoh(s.A1, s.B1, dt)
+        motor = zoh(-np.linalg.inv(s.T_N), np.linalg.inv(s.T_N), dt)
+        self._gain_p = (s.L @ Mt).T.copy()  # u_c = -(p @ gain_p + q @ gain_q)
+        self._gain_q = s.L.T.copy()
+        self._PhiF = filt.Phi.T.copy()
+        self._GfT = filt.G_late.T.copy()  # rows: [u_c delayed (m); y_p (ny)]
+        self._PhiP = pred.Phi.T.copy()
+        self._GpT = np.vstack([pred.G_late.T, -(Mt @ pred.G_late).T])  # rows: [u_c[k]; u_c[k-d]]
+        self._PhiM = motor.Phi.T.copy()
+        self._GmT = motor.G_late.T.copy()
+        self._obs_sd = np.sqrt(np.diag(s.V_y) / dt)
+        self._motor_sd = np.sqrt(np.diag(s.V_u) / dt)
+        self.n1, self.m, self.ny = n1, m, ny
+
+    @classmethod
+    def from_task(cls, task: Task, variant: str | None = None) -> "OcmPilot":
+        return cls(solve(task.aircraft.model, read_parameters(task, variant)), task.dt_s, task.controls)
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        self._rng = rng
+        self.p = np.zeros((n_replicas, self.n1))
+        self.q = np.zeros((n_replicas, self.n1))
+        self.u = np.zeros((n_replicas, self.m))
+        self._seen = np.zeros((self.d + 1, n_replicas, self.ny))  # y + v, ring buffer
+        self._commands = np.zeros((self.d + 1, n_replicas, self.m))  # u_c, ring buffer
+        self._k = 0
+
+    def step(self, displays: np.ndarray) -> np.ndarray:
+        k, depth = self._k, self.d + 1
+        n = displays.shape[0]
+        noise = self._rng.standard_normal((n, self.ny + self.m))
+        self._seen[k % depth] = displays + noise[:, : self.ny] * self._obs_sd
+        y_p = self._seen[(k - self.d) % depth]  # slots not yet written hold zeros
+        u_c = -(self.p @ self._gain_p + self.q @ self._gain_q)
+        u_c_late = self._commands[(k - self.d) % depth]
+        out = self.u
+        self.p = self.p @ self._PhiF + np.hstack([u_c_late, y_p]) @ self._GfT
+        self.q = self.q @ self._PhiP + np.hstack([u_c, u_c_late]) @ self._GpT
+        self.u = self.u @ self._PhiM + (u_c + noise[:, self.ny:] * self._motor_sd) @ self._GmT
+        self._commands[k % depth] = u_c
+        self._k += 1
+        return out
+
+
+def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """The simulated loop (vehicle ZOH, exact filtered-noise disturbance, this pilot) as one
+    discrete linear system s[k+1] = M s[k] + N n[k], n ~ N(0, I); returns (M, N, H) with
+    H[name] the row giving each output and control at tick k from s[k].
+
+    s = [x_v, x_d, p, u, u_prev, perceived y+v at k-1..k-d, u_c at k-1..k-d]. The predictor
+    integral is not a state here: q[k] = sum_{i=1..d} e^{A1 (i-1) dt} Gam u_c[k-i] is fixed by the
+    command register (as a state it would carry the vehicle's neutral modes undamped)."""
+    mdl = task.aircraft.model
+    iv, idist = task.vehicle_index, task.disturbance_index
+    veh = zoh(mdl.A[np.ix_(iv, iv)], mdl.B[iv], task.dt_s)
+    filt = task.shaping_filter
+    W = np.array([[filt.intensity]])
+    from ..statespace import noise_covariance
+
+    Phi_d = scipy.linalg.expm(filt.A * task.dt_s)
+    L_d = np.linalg.cholesky(noise_covariance(filt.A, filt.E, W, task.dt_s))
+    disp = mdl.output_index(list(pilot.displays))
+    nv, nd, n1, m, ny, d = len(iv), len(idist), pilot.n1, pilot.m, pilot.ny, pilot.d
+    sizes = {"xv": nv, "xd": nd, "p": n1, "u": m, "up": m, "seen": ny * d, "cmd": m * d}
+    offs, o = {}, 0
+    for key, size in sizes.items():
+        offs[key] = slice(o, o + size)
+        o += size
+    ns = o
+    noise_sizes = {"dist": nd, "vy": ny, "vu": m}
+    noff, o = {}, 0
+    for key, size in noise_sizes.items():
+        noff[key] = slice(o, o + size)
+        o += size
+    M, N = np.zeros((ns, ns)), np.zeros((ns, o))
+    seen_last = slice(offs["seen"].start + ny * (d - 1), offs["seen"].stop)
+    cmd_last = slice(offs["cmd"].start + m * (d - 1), offs["cmd"].stop)
+    # u_c = -(Lp p + Lq q), q from the command register
+    Uc = np.zeros((m, ns))
+    Uc[:, offs["p"]] = -pilot._gain_p.T
+    Phi1, Gam = pilot._PhiP.T, pilot._GpT.T[:, :m]
+    F = Gam
+    for i in range(d):
+        b = offs["cmd"].start + m * i
+        Uc[:, b:b + m] = -pilot._gain_q.T @ F
+        F = Phi1 @ F
+    # vehicle and disturbance
+    M[offs["xv"], offs["xv"]] = veh.Phi
+    M[offs["xv"], offs["u"]] = veh.G_late
+    M[offs["xd"], offs["xd"]] = Phi_d
+    N[offs["xd"], noff["dist"]] = L_d
+    # filter: p' = PhiF p + Gf_u u_c[k-d] + Gf_y y_p[k]
+    PhiF, Gf = pilot._PhiF.T, pilot._GfT.T
+    M[offs["p"], offs["p"]] = PhiF
+    M[offs["p"], cmd_last] = Gf[:, :m]
+    M[offs["p"], seen_last] = Gf[:, m:]
+    # motor: u' = PhiM u + Gm (u_c + v_u)
+    Gm = pilot._GmT.T
+    M[offs["u"], offs["u"]] = pilot._PhiM.T
+    M[offs["u"]] += Gm @ Uc
+    N[offs["u"], noff["vu"]] = Gm * pilot._motor_sd
+    M[offs["up"], offs["u"]] = np.eye(m)
+    # perception register: newest slot = y[k] + v[k], y[k] = C_v x_v + C_d x_d + D u_prev
+    first = slice(offs["seen"].start, offs["seen"].start + ny)
+    M[first, offs["xv"]] = mdl.C[np.ix_(disp, iv)]
+    M[first, offs["xd"]] = mdl.C[np.ix_(disp, idist)]
+    M[first, offs["up"]] = mdl.D[disp]
+    N[first, noff["vy"]] = np.diag(pilot._obs_sd)
+    for i in range(1, d):
+        a = offs["seen"].start + ny * i
+        M[a:a + ny, a - ny:a] = np.eye(ny)
+        b = offs["cmd"].start + m * i
+        M[b:b + m, b - m:b] = np.eye(m)
+    M[offs["cmd"].start:offs["cmd"].start + m] = Uc
+    H = {}
+    for i, name in enumerate(mdl.output_names):
+        row = np.zeros(ns)
+        row[offs["xv"]] = mdl.C[i, iv]
+        row[offs["xd"]] = mdl.C[i, idist]
+        row[offs["u"]] = mdl.D[i]
+        H[name] = row
+    for j, name in enumerate(mdl.input_names):
+        row = np.zeros(ns)
+        row[offs["u"].start + j] = 1.0
+        H[name] = row
+    return M, N, H
+
+
+def discrete_rms(task: Task, pilot: OcmPilot) -> tuple[dict[str, float], float]:
+    """Stationary RMS of every output and control of the simulated discrete loop (discrete
+    Lyapunov equation), and the loop's slowest decay rate (1/s) for choosing a run-in."""
+    M, N, H = discrete_loop(task, pilot)
+    rho = float(np.max(np.abs(np.linalg.eigvals(M))))
+    if rho >= 1:
+        raise ConfigError(f"the discrete OCM loop is unstable (spectral radius {rho:.6f})")
+    P = scipy.linalg.solve_discrete_lyapunov(M, N @ N.T)
+    rms = {name: float(np.sqrt(max(row @ P @ row, 0.0))) for name, row in H.items()}
+    return rms, -np.log(rho) / task.dt_s

@@ -1,0 +1,365 @@
+"""Steady-state Optimal Control Model of the pilot (Kleinman, Baron & Levison 1970; seed 000
+Sec. 2, seed 001 Sec. II): the mathematics.
+
+System x' = A x + B u + E w (w white, intensity W), displays y = C x + D u.
+
+* Control: cost J = sum q_i y_i^2 + sum r_j u_j^2 + sum g_j u_j'^2. With chi = [x; u] and
+  u' as the control, the LQR gives u' = -G^-1 (P21 x + P22 u), i.e.
+  T_N u' + u = u_c = -L* x with T_N = P22^-1 G and L* = P22^-1 P21; the rate weights g_j are
+  root-found so that diag T_N equals the required motor time constants.
+* Motor: T_N u' + u = u_c + v_u, v_u white with V_u,j = pi rho_m sigma_uj^2.
+* Perception: y_p(t) = y(t - tau) + v_y(t - tau), V_y,i = pi (rho_0 / f_i) sigma_yi^2 / N_i^2,
+  N_i = erfc(a_i / (sqrt 2 sigma_yi)) (threshold describing function, seed 001 eq. 2.6-2.8);
+  f_i is the attention fraction within the display's modality (no sharing across modalities).
+* Estimation: Kalman filter for chi(t - tau) on the augmented system
+  chi' = A1 chi + B1 u_c + E1 [w; v_u], A1 = [[A, B], [0, -T_N^-1]], B1 = [0; T_N^-1],
+  E1 = blkdiag(E, T_N^-1), y = C1 chi, C1 = [C D]; exact predictor
+  chi_hat(t) = e^{A1 tau} p(t) + int_{t-tau}^t e^{A1 (t-s)} B1 u_c(s) ds.
+* Covariance: X = X_hat + Sigma_p with (A1 - B1 Lbar) X_hat + X_hat (.)' + e^{A1 tau} K V_y K' e^{A1' tau} = 0
+  and Sigma_p = e^{A1 tau} Sigma e^{A1' tau} + int_0^tau e^{A1 s} E1 W1 E1' e^{A1' s} ds.
+* The noise intensities depend on the variances they produce: damped fixed-point iteration
+  (geometric mean of old and new intensities) until every intensity changes by < tol.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+from scipy import optimize
+from scipy.special import erfc
+
+from ..config import Section
+from ..errors import ConfigError, SimpilotError
+from ..statespace import StateSpace, noise_covariance
+from ..task import Task
+
+#: threshold describing functions are floored here so an unused display stays finite
+MIN_THRESHOLD_GAIN = 1e-4
+
+
+class OcmError(SimpilotError):
+    """The OCM cannot be solved for this task (the message names the cause)."""
+
+
+@dataclass(frozen=True)
+class Display:
+    name: str
+    modality: str
+    attention: float
+    threshold: float
+
+
+@dataclass(frozen=True)
+class OcmParameters:
+    displays: tuple[Display, ...]
+    output_weights: dict[str, float]  # q_i on outputs (1 / limit^2)
+    controls: tuple[str, ...]
+    control_weights: tuple[float, ...]  # r_j (1 / limit^2)
+    motor_time_constants_s: tuple[float, ...]
+    delay_s: float
+    observation_noise_ratio: float  # rho_0, full attention
+    motor_noise_ratio: float  # rho_m
+    disturbance_intensity: float
+
+    def replace(self, **changes) -> "OcmParameters":
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+
+def db_to_ratio(db: float) -> float:
+    return 10.0 ** (db / 10.0)
+
+
+def read_parameters(task: Task, variant: str | None = None) -> OcmParameters:
+    """The OCM parameters of the task file's ``[pilots.ocm]`` (baseline entries only).
+
+    `variant` names a ``[pilots.ocm.variants.NAME]`` table whose entries override the baseline
+    (extra cue displays, thresholds)."""
+    sec = task.pilots.section("ocm")
+    attention = sec.section("attention")
+    displays, weights = [], {}
+    groups = {}
+    for d in sec.sections("displays"):
+        if not d.data.get("in_baseline", True):
+            continue
+        name = d.string("name")
+        group = d.string("attention_group")
+        groups.setdefault(group, []).append(name)
+        displays.append(Display(name, "visual", attention.number(group, positive=True), d.number("threshold", 0.0, nonnegative=True)))
+        if d.has("limit"):
+            weights[name] = 1.0 / d.number("limit", positive=True) ** 2
+    total = sum(attention.number(g) for g in groups)
+    if abs(total - 1.0) > 1e-9:
+        raise ConfigError(f"{attention.where}: visual attention fractions sum to {total:g}, not 1")
+    controls, r, tn = [], [], []
+    for c in sec.sections("controls"):
+        if not c.data.get("in_baseline", True):
+            continue
+        controls.append(c.string("name"))
+        r.append(1.0 / c.number("limit", positive=True) ** 2)
+        tn.append(c.number("motor_time_constant_s", positive=True))
+    if tuple(controls) != task.controls:
+        raise ConfigError(f"{sec.where}: OCM controls {controls} differ from the task's {list(task.controls)}")
+    params = OcmParameters(
+        displays=tuple(displays),
+        output_weights=weights,
+        controls=tuple(controls),
+        control_weights=tuple(r),
+        motor_time_constants_s=tuple(tn),
+        delay_s=sec.number("delay_s", positive=True),
+        observation_noise_ratio=db_to_ratio(sec.number("observation_noise_ratio_db")),
+        motor_noise_ratio=db_to_ratio(sec.number("motor_noise_ratio_db")),
+        disturbance_intensity=task.disturbance.intensity,
+    )
+    if variant is not None:
+        params = apply_variant(params, sec.section("variants").section(variant))
+    return params
+
+
+def apply_variant(params: OcmParameters, var: Section) -> OcmParameters:
+    """Extra cue displays (``[[cues]]``: name, modality, threshold; attention 1 each: no sharing
+    outside the visual modality) and visual thresholds (``thresholds = {display = value}``)."""
+    displays = list(params.displays)
+    if var.has("thresholds"):
+        th = var.section("thresholds").numbers_except(())
+        names = {d.name for d in displays}
+        bad = [n for n in th if n not in names]
+        if bad:
+            raise ConfigError(f"{var.where}: thresholds for unknown displays {bad}")
+        displays = [Display(d.name, d.modality, d.attention, th.get(d.name, d.threshold)) for d in displays]
+    for cue in var.sections("cues"):
+        modality = cue.string("modality")
+        if modality == "visual":
+            raise ConfigError(f"{cue.where}: extra cues must come from another modality than 'visual'")
+        displays.append(Display(cue.string("name"), modality, 1.0, cue.number("threshold", 0.0, nonnegative=True)))
+    return params.replace(displays=tuple(displays))
+
+
+@dataclass(frozen=True)
+class OcmSolution:
+    """Everything the time-domain pilot and the predictions need."""
+
+    params: OcmParameters
+    model: StateSpace
+    A1: np.ndarray
+    B1: np.ndarray
+    C1: np.ndarray  # displays over chi
+    E1: np.ndarray
+    W1: np.ndarray
+    L: np.ndarray  # Lbar: u_c = -L chi_hat (zero on the u part)
+    T_N: np.ndarray
+    rate_weights: np.ndarray
+    K: np.ndarray  # filter gain
+    Sigma: np.ndarray  # filter error covariance of chi(t - tau)
+    V_y: np.ndarray  # observation-noise intensities (diagonal)
+    V_u: np.ndarray  # motor-noise intensities (diagonal)
+    X: np.ndarray  # covariance of chi
+    X_hat: np.ndarray
+    threshold_gains: np.ndarray
+    iterations: int
+    history: list[float] = field(default_factory=list)
+
+    @property
+    def n_x(self) -> int:
+        return self.model.A.shape[0]
+
+    def output_rms(self) -> dict[str, float]:
+        """Predicted RMS of every model output, state and control."""
+        m = self.model
+        C_all = np.hstack([m.C, m.D])
+        out = dict(zip(m.output_names, np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", C_all, self.X, C_all), 0))))
+        out.update(zip(m.state_names, np.sqrt(np.diag(self.X)[: self.n_x])))
+        out.update(zip(m.input_names, np.sqrt(np.diag(self.X)[self.n_x:])))
+        return out
+
+    def cost(self) -> float:
+        """J = sum q sigma_y^2 + sum r sigma_u^2 (control-rate part excluded)."""
+        rms = self.output_rms()
+        j = sum(q * rms[n] ** 2 for n, q in self.params.output_weights.items())
+        return j + sum(r * rms[n] ** 2 for n, r in zip(self.params.controls, self.params.control_weights))
+
+    def describing_function(self, omega_rad_s: np.ndarray) -> np.ndarray:
+        """Y_p(j omega): displays -> controls (n_omega, n_u, n_y), delay included.
+
+        From the filter, predictor and gain: u_c = H_c(s) e^{-s tau} y, with
+        (I + Lbar [e^{A1 tau} F B1 e^{-s tau} + (sI - A1)^-1 (I - e^{A1 tau} e^{-s tau}) B1]) u_c
+        = -Lbar e^{A1 tau} F K y_p, F = (sI - A1 + K C1)^-1, then u = (T_N s + I)^-1 u_c."""
+        n = self.A1.shape[0]
+        I_n = np.eye(n)
+        Mt = scipy.linalg.expm(self.A1 * self.params.delay_s)
+        nu = self.T_N.shape[0]
+        out = []
+        for w in np.atleast_1d(omega_rad_s):
+            s = 1j * w
+            dl = np.exp(-s * self.params.delay_s)
+            F = np.linalg.inv(s * I_n - self.A1 + self.K @ self.C1)
+            G = np.linalg.solve(s * I_n - self.A1, (I_n - Mt * dl) @ self.B1)
+            lhs = np.eye(nu) + self.L @ (Mt @ F @ self.B1 * dl + G)
+            Hc = np.linalg.solve(lhs, -self.L @ Mt @ F @ self.K)
+            out.append(np.linalg.solve(self.T_N * s + np.eye(nu), Hc) * dl)
+        return np.array(out)
+
+    def remnant_spectrum(self, omega_rad_s: np.ndarray) -> np.ndarray:
+        """Open-loop control remnant: two-sided PSD matrix of u from v_y and v_u (n_omega, n_u, n_u)."""
+        Yp = self.describing_function(omega_rad_s)
+        nu = self.T_N.shape[0]
+        out = []
+        for w, Y in zip(np.atleast_1d(omega_rad_s), Yp):
+            motor = np.linalg.inv(self.T_N * 1j * w + np.eye(nu))
+            S = Y @ self.V_y @ Y.conj().T + motor @ self.V_u @ motor.conj().T
+            out.append(S)
+        return np.array(out)
+
+
+def _augment(model: StateSpace, T_N: np.ndarray, display_idx: list[int]):
+    n, m = model.B.shape
+    Tinv = np.linalg.inv(T_N)
+    A1 = np.block([[model.A, model.B], [np.zeros((m, n)), -Tinv]])
+    B1 = np.vstack([np.zeros((n, m)), Tinv])
+    E1 = np.block([[model.E, np.zeros((n, m))], [np.zeros((m, model.E.shape[1])), Tinv]])
+    C1 = np.hstack([model.C[display_idx], model.D[display_idx]])
+    return A1, B1, E1, C1
+
+
+def _care(a, b, q, r, what: str) -> np.ndarray:
+    try:
+        P = scipy.linalg.solve_continuous_are(a, b, q, r)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise OcmError(f"{what} Riccati equation has no stabilising solution ({exc}): "
+                       f"the system is not {'stabilisable' if what == 'control' else 'detectable'} "
+                       "from the given controls/displays") from None
+    if not np.all(np.isfinite(P)):
+        raise OcmError(f"{what} Riccati equation gave a non-finite solution")
+    return P
+
+
+def solve_control(model: StateSpace, params: OcmParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(L*, T_N, g): LQR on [x; u] with rate weights g tuned so that diag T_N = targets."""
+    n, m = model.B.shape
+    ci = model.input_index(list(params.controls))
+    if ci != list(range(m)):
+        raise OcmError("the OCM needs every vehicle input as a control, in the vehicle's order")
+    names = list(params.output_weights)
+    Cq = np.hstack([model.C[model.output_index(names)], model.D[model.output_index(names)]])
+    Qbar = Cq.T @ np.diag([params.output_weights[k] for k in names]) @ Cq
+    Qbar[n:, n:] += np.diag(params.control_weights)
+    A_aug = np.block([[model.A, model.B], [np.zeros((m, n + m))]])
+    B_aug = np.vstack([np.zeros((n, m)), np.eye(m)])
+    target = np.array(params.motor_time_constants_s)
+
+    def lqr(log_g):
+        G = np.diag(np.exp(log_g))
+        P = _care(A_aug, B_aug, Qbar, G, "control")
+        P22, P21 = P[n:, n:], P[n:, :n]
+        return np.linalg.solve(P22, G), np.linalg.solve(P22, P21)
+
+    def residual(log_g):
+        T_N, _ = lqr(log_g)
+        return np.log(np.diag(T_N)) - np.log(target)
+
+    # T_N ~ sqrt(g / q_eff): start from g = r T^2 and let the root finder correct it
+    x0 = np.log(np.array(params.control_weights) * target**2)
+    sol = optimize.least_squares(residual, x0, xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    if not sol.success or np.max(np.abs(sol.fun)) > 1e-6:
+        raise OcmError(f"motor time constants {target.tolist()} s cannot be reached by the rate weights "
+                       f"(residual {np.max(np.abs(sol.fun)):.2e})")
+    T_N, L_star = lqr(sol.x)
+    return L_star, T_N, np.exp(sol.x)
+
+
+def solve(model: StateSpace, params: OcmParameters, *, tol: float = 1e-6, max_iter: int = 200,
+          damping: float = 0.5) -> OcmSolution:
+    """Solve the steady-state OCM; raises OcmError naming the cause when it cannot."""
+    if not params.displays:
+        raise OcmError("the OCM needs at least one display")
+    disp_names = [d.name for d in params.displays]
+    for name in list(params.output_weights) + disp_names:
+        if name not in model.output_names:
+            raise OcmError(f"OCM display or cost variable {name!r} is not an output of the vehicle")
+    n, m = model.B.shape
+    L_star, T_N, g = solve_control(model, params)
+    didx = model.output_index(disp_names)
+    A1, B1, E1, C1 = _augment(model, T_N, didx)
+    Lbar = np.hstack([L_star, np.zeros((m, m))])
+    Acl = A1 - B1 @ Lbar
+    if np.max(np.linalg.eigvals(Acl).real) >= 0:
+        raise OcmError("the optimal control loop is not stable")
+    tau = params.delay_s
+    Mt = scipy.linalg.expm(A1 * tau)
+    W = np.atleast_2d(params.disturbance_intensity) * np.eye(model.E.shape[1])
+    rho = np.array([params.observation_noise_ratio / d.attention for d in params.displays])
+    thresholds = np.array([d.threshold for d in params.displays])
+
+    def covariance(V_y, V_u):
+        W1 = scipy.linalg.block_diag(W, V_u)
+        Sigma = _care(A1.T, C1.T, E1 @ W1 @ E1.T, V_y, "filter")
+        K = Sigma @ C1.T @ np.linalg.inv(V_y)
+        drive = Mt @ K @ V_y @ K.T @ Mt.T
+        X_hat = scipy.linalg.solve_continuous_lyapunov(Acl, -0.5 * (drive + drive.T))
+        Sigma_p = Mt @ Sigma @ Mt.T + noise_covariance(A1, E1, W1, tau)
+        X = X_hat + Sigma_p
+        return 0.5 * (X + X.T), X_hat, Sigma, K, W1
+
+    def intensities(X):
+        var_y = np.maximum(np.einsum("ij,jk,ik->i", C1, X, C1), 1e-300)
+        sigma = np.sqrt(var_y)
+        N = np.where(thresholds > 0, erfc(thresholds / (np.sqrt(2) * sigma)), 1.0)
+        N = np.maximum(N, MIN_THRESHOLD_GAIN)
+        V_y = np.diag(np.pi * rho * var_y / N**2)
+        V_u = np.diag(np.pi * params.motor_noise_ratio * np.maximum(np.diag(X)[n:], 1e-300))
+        return V_y, V_u, N
+
+    # start: the loop's variances with observation noise scaled to the open-loop display level
+    V_y = np.eye(len(didx)) * np.pi * params.observation_noise_ratio
+    V_u = np.eye(m) * np.pi * params.motor_noise_ratio * 1e-2
+    history = []
+    for it in range(1, max_iter + 1):
+        X, X_hat, Sigma, K, W1 = covariance(V_y, V_u)
+        if not np.all(np.isfinite(X)):
+            raise OcmError(f"non-finite covariance at iteration {it}")
+        V_y_new, V_u_new, N = intensities(X)
+        old = np.concatenate([np.diag(V_y), np.diag(V_u)])
+        new = np.concatenate([np.diag(V_y_new), np.diag(V_u_new)])
+        change = float(np.max(np.abs(np.log(new / old))))
+        history.append(change)
+        V_y = np.diag(np.exp((1 - damping) * np.log(np.diag(V_y)) + damping * np.log(np.diag(V_y_new))))
+        V_u = np.diag(np.exp((1 - damping) * np.log(np.diag(V_u)) + damping * np.log(np.diag(V_u_new))))
+        if change < tol:
+            V_y, V_u = V_y_new, V_u_new
+            X, X_hat, Sigma, K, W1 = covariance(V_y, V_u)
+            _, _, N = intensities(X)
+            return OcmSolution(params, model, A1, B1, C1, E1, W1, Lbar, T_N, g, K, Sigma, V_y, V_u,
+                               X, X_hat, N, it, history)
+    raise OcmError(f"noise fixed point did not converge in {max_iter} iterations "
+                   f"(last relative change {history[-1]:.2e}; try more damping)")
+
+
+def optimal_attention(model: StateSpace, params: OcmParameters, groups: dict[str, list[str]]) -> tuple[dict[str, float], OcmSolution]:
+    """Visual attention split over `groups` (group -> display names) minimising the cost J.
+
+    The fractions are a softmax of free parameters, so they stay positive and sum to 1."""
+    names = list(groups)
+
+    def with_fractions(f):
+        lookup = {d: f[i] for i, g in enumerate(names) for d in groups[g]}
+        displays = tuple(Display(d.name, d.modality, lookup.get(d.name, d.attention), d.threshold)
+                         for d in params.displays)
+        return params.replace(displays=displays)
+
+    def fractions(z):
+        e = np.exp(np.concatenate([[0.0], z]))
+        return e / e.sum()
+
+    def cost(z):
+        return solve(model, with_fractions(fractions(z))).cost()
+
+    if len(names) == 2:
+        res = optimize.minimize_scalar(cost, bounds=(-5, 5), method="bounded", options={"xatol": 1e-4})
+        z = np.array([res.x])
+    else:
+        z = optimize.minimize(cost, np.zeros(len(names) - 1), method="Nelder-Mead").x
+    f = fractions(z)
+    return dict(zip(names, f)), solve(model, with_fractions(f))
