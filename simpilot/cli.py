@@ -1,4 +1,4 @@
-"""Command line: ``simpilot run | info | predict | montecarlo``. Errors exit 2 with one line."""
+"""Command line: ``simpilot run | info | predict | montecarlo | compare``. Errors exit 2 with one line."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 
 from . import __version__
 from .analysis import mean_ci
+from .comparisons import COMPARISONS, run_comparison
 from .config import read_toml
 from .disturbance import crest_factor
 from .errors import SimpilotError
@@ -54,6 +55,13 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default="filtered_noise",
                     help="reticle disturbance (default filtered_noise: the OCM's own model)")
     mc.add_argument("--tolerance", type=float, default=0.02, help="relative agreement bound (default 0.02)")
+    mc.add_argument("--chunks", type=int, default=2,
+                    help="seeded sub-batches run in parallel processes (default 2; results depend on it)")
+
+    cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
+    cp.add_argument("name", choices=sorted(COMPARISONS))
+    cp.add_argument("--task", type=Path, default=None, help="task file (default: the bundled one)")
+    cp.add_argument("--out", type=Path, default=None, help="output folder (default logs/compare/NAME)")
 
     pr = sub.add_parser("predict", help="the OCM's steady-state predictions for a task")
     pr.add_argument("task", type=Path)
@@ -149,10 +157,10 @@ def _pct(x: float | None) -> str:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     task = load_task(args.task, args.disturbance)
-    rep = montecarlo(task, args.pilot, args.replicas, args.seed, args.run_in, args.window)
+    rep = montecarlo(task, args.pilot, args.replicas, args.seed, args.run_in, args.window, args.chunks)
     decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
     print(f"{task.name}\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
-          f"seed {args.seed}")
+          f"seed {args.seed}, {rep.chunks} parallel chunk(s)")
     print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
     print(f"  MC = sqrt(mean window mean square) [95% CI]; continuous = the model's prediction; "
           f"discrete = exact statistics of the simulated loop")
@@ -191,10 +199,27 @@ def cmd_predict(args: argparse.Namespace) -> int:
     for sc in task.scores:
         value = float(np.sqrt(sum(rms[s] ** 2 for s in sc.signals)))
         print(f"    sigma {sc.name:<16} {value:.4g} {units[sc.signals[0]]}")
+    w = np.array([0.3, 1.0, 2.0, 5.0])
+    Yp = sol.describing_function(w)
+    print(f"  describing function Y_p (display -> control), |Y_p| dB / phase deg at omega = {w.tolist()} rad/s:")
+    for j, c in enumerate(params.controls):
+        for i, d in enumerate(params.displays):
+            cells = "  ".join(f"{20 * np.log10(abs(y)):6.1f}/{np.degrees(np.angle(y)):7.1f}" for y in Yp[:, j, i])
+            print(f"    {d.name:>22} -> {c:<12} {cells}")
     if args.all:
         print("  every output, state and control:")
         for name, value in rms.items():
             print(f"    {name:<22} {value:.4g} {units.get(name, '')}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    out = args.out or Path("logs") / "compare" / args.name
+    t0 = time.perf_counter()
+    written = run_comparison(args.name, out, args.task, progress=sys.stderr.isatty())
+    print(f"{args.name}: {len(written)} files in {out} ({time.perf_counter() - t0:.1f} s)")
+    for path in written:
+        print(f"  {path}")
     return 0
 
 
@@ -212,7 +237,8 @@ def cmd_info(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        commands = {"run": cmd_run, "info": cmd_info, "montecarlo": cmd_montecarlo, "predict": cmd_predict}
+        commands = {"run": cmd_run, "info": cmd_info, "montecarlo": cmd_montecarlo, "predict": cmd_predict,
+                    "compare": cmd_compare}
         return commands[args.command](args)
     except SimpilotError as exc:
         print(f"simpilot: error: {exc}", file=sys.stderr)

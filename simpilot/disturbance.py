@@ -17,6 +17,7 @@ import scipy.linalg
 from scipy import integrate, optimize
 
 from .errors import ConfigError
+from .noise import NoiseStream
 from .statespace import noise_covariance, stationary_covariance
 
 
@@ -147,15 +148,17 @@ class FilteredNoise:
         self._X0T = np.linalg.cholesky(stationary_covariance(filt.A, filt.E, W)).T
         self.n_states = filt.A.shape[0]
         self.x = np.zeros((0, self.n_states))
+        self._noise = None
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> np.ndarray:
-        self._rng = rng
         self.x = rng.standard_normal((n_replicas, self.n_states)) @ self._X0T
+        if self._noise is not None:
+            self._noise.close()
+        self._noise = NoiseStream(rng, self.x.shape)
         return self.x
 
     def step(self) -> np.ndarray:
-        z = self._rng.standard_normal(self.x.shape)
-        self.x = self.x @ self._PhiT + z @ self._LT
+        self.x = self.x @ self._PhiT + self._noise.next() @ self._LT
         return self.x
 
 

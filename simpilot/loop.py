@@ -122,7 +122,7 @@ class Loop:
         self,
         *,
         n_replicas: int,
-        seed: int,
+        seed: int | np.random.SeedSequence,
         duration_s: float,
         realtime: bool = False,
         sinks: tuple[Sink, ...] = (),

@@ -19,7 +19,7 @@ from .analysis import mean_ci
 from .errors import SimulationError
 from .pilots import make_pilot
 from .pilots.ocm import OcmPilot, discrete_rms
-from .runner import run
+from .runner import run_scores
 from .task import Task
 
 #: run-in long enough for the slowest loop mode's variance deficit to fall below 1 %
@@ -54,6 +54,7 @@ class MonteCarloReport:
     slowest_decay_per_s: float | None
     checks: list[ScoreCheck]
     wall_s: float
+    chunks: int
 
 
 def predictions(task: Task, pilot) -> tuple[dict[str, float], dict[str, float], float] | None:
@@ -70,7 +71,8 @@ def predictions(task: Task, pilot) -> tuple[dict[str, float], dict[str, float], 
 
 
 def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
-               run_in_s: float | None = None, window_s: float | None = None) -> MonteCarloReport:
+               run_in_s: float | None = None, window_s: float | None = None,
+               chunks: int = 1) -> MonteCarloReport:
     if n_replicas < 2:
         raise SimulationError("a Monte Carlo check needs at least 2 replicas")
     pilot = make_pilot(pilot_name, task)
@@ -83,11 +85,10 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
         run_in_s = float(np.ceil(run_in_s / task.dt_s) * task.dt_s)
     window = task.measurement_s if window_s is None else window_s
     long = dataclasses.replace(task, run_in_s=run_in_s)
-    out = run(long, pilot_name, n_replicas=n_replicas, seed=seed, duration_s=run_in_s + window)
-    if out.result.status != "completed":
-        raise SimulationError("the Monte Carlo run was interrupted")
+    scores, wall = run_scores(long, pilot_name, n_replicas=n_replicas, seed=seed,
+                              duration_s=run_in_s + window, chunks=chunks)
     checks = []
-    for name, rms in out.scores.items():
+    for name, rms in scores.items():
         est = mean_ci(rms**2)
         lo, hi = est.interval()
         checks.append(ScoreCheck(
@@ -97,4 +98,4 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
             float(np.sqrt(est.mean)), float(np.sqrt(max(lo, 0.0))), float(np.sqrt(hi)),
         ))
     return MonteCarloReport(pilot_name, n_replicas, task.disturbance.kind, run_in_s, window, decay,
-                            checks, out.wall_s)
+                            checks, wall, chunks)

@@ -7,13 +7,16 @@ any error removes the unfinished log.
 from __future__ import annotations
 
 import json
+import multiprocessing
 import platform
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import __version__
 from .analysis import ScoreAccumulator
@@ -117,3 +120,31 @@ def run(
         path = log.finish(result.status, meta, None if result.timing is None else result.timing.lateness_s)
     window = (task.run_in_s, result.time_s)
     return RunOutcome(result, scores.results(task), window, path, wall)
+
+
+def _chunk_scores(task: Task, pilot: str, n_replicas: int, seed: np.random.SeedSequence,
+                  duration_s: float, blas_threads: int | None = None) -> dict[str, np.ndarray]:
+    with threadpool_limits(blas_threads):  # parallel chunks: one BLAS thread each
+        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
+    if out.result.status != "completed":
+        raise SimulationError("a Monte Carlo chunk was interrupted")
+    return out.scores
+
+
+def run_scores(task: Task, pilot: str, *, n_replicas: int, seed: int, duration_s: float,
+               chunks: int = 1) -> tuple[dict[str, np.ndarray], float]:
+    """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in
+    parallel processes (chunk i seeded by SeedSequence(seed).spawn(chunks)[i]; one chunk runs
+    in this process with the plain seed). Results depend on (seed, chunks) only."""
+    t0 = time.perf_counter()
+    if chunks <= 1:
+        scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s)
+        return scores, time.perf_counter() - t0
+    chunks = min(chunks, n_replicas)
+    sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
+    seeds = np.random.SeedSequence(seed).spawn(chunks)
+    with ProcessPoolExecutor(chunks, mp_context=multiprocessing.get_context("fork")) as pool:
+        parts = list(pool.map(_chunk_scores, [task] * chunks, [pilot] * chunks, sizes, seeds,
+                              [duration_s] * chunks, [1] * chunks))
+    scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+    return scores, time.perf_counter() - t0

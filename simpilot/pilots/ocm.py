@@ -4,12 +4,13 @@ Per tick k (dt, delay tau = d dt exactly):
 
 1. perception: the display sample y[k] plus observation noise v[k] ~ N(0, V_y / dt) enters a
    d-tick buffer; the pilot perceives y_p[k] = y[k-d] + v[k-d] (zero before t = tau);
-2. prediction and gain: u_c[k] = -Lbar (e^{A1 tau} p[k] + q[k]);
+2. prediction and gain: u_c[k] = -Lbar (e^{A1 tau} p[k] + q[k]), where the predictor integral
+   q(t) = int_{t-tau}^t e^{A1 (t-s)} B1 u_c(s) ds is, for commands held over each tick, exactly
+   q[k] = sum_{i=1..d} e^{A1 (i-1) dt} Gam u_c[k-i] (Gam = int_0^dt e^{A1 s} ds B1): a d-tap FIR;
 3. output: the motor-lag state u[k], held over the tick;
 4. updates, each exact for inputs held over the tick:
-   filter    p' = (A1 - K C1) p + B1 u_c(t - tau) + K y_p  ->  p[k+1] = Phi_f p + G_f [u_c[k-d]; y_p[k]],
-   predictor q(t) = int_{t-tau}^t e^{A1 (t-s)} B1 u_c(s) ds  ->  q[k+1] = Phi q + Gam u_c[k] - e^{A1 tau} Gam u_c[k-d],
-   motor     T_N u' + u = u_c + v_u, v_u[k] ~ N(0, V_u / dt)  ->  u[k+1] = Phi_m u + G_m (u_c[k] + v_u[k]).
+   filter  p' = (A1 - K C1) p + B1 u_c(t - tau) + K y_p  ->  p[k+1] = Phi_f p + G_f [u_c[k-d]; y_p[k]],
+   motor   T_N u' + u = u_c + v_u, v_u[k] ~ N(0, V_u / dt)  ->  u[k+1] = Phi_m u + G_m (u_c[k] + v_u[k]).
 
 The internal model assumes the vehicle sees the continuous motor output; the loop holds u[k]
 over each tick. That and the held, sampled noises are the only departures from the
@@ -22,7 +23,8 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import ConfigError
-from ..statespace import zoh
+from ..noise import NoiseStream
+from ..statespace import noise_covariance, zoh
 from ..task import Task
 from .ocm_solver import OcmSolution, read_parameters, solve
 
@@ -47,44 +49,57 @@ class OcmPilot:
         filt = zoh(s.A1 - s.K @ s.C1, np.hstack([s.B1, s.K]), dt)
         pred = zoh(s.A1, s.B1, dt)
         motor = zoh(-np.linalg.inv(s.T_N), np.linalg.inv(s.T_N), dt)
-        self._gain_p = (s.L @ Mt).T.copy()  # u_c = -(p @ gain_p + q @ gain_q)
-        self._gain_q = s.L.T.copy()
+        self._gain_p = (s.L @ Mt).T.copy()  # u_c = -(p @ gain_p + history @ fir)
+        taps, F = [], pred.G_late
+        for _ in range(self.d):  # taps for u_c[k-1], u_c[k-2], ..., u_c[k-d]
+            taps.append((s.L @ F).T)
+            F = pred.Phi @ F
+        self._fir = np.vstack(taps[::-1])  # rows follow the history, oldest command first
         self._PhiF = filt.Phi.T.copy()
-        self._GfT = filt.G_late.T.copy()  # rows: [u_c delayed (m); y_p (ny)]
-        self._PhiP = pred.Phi.T.copy()
-        self._GpT = np.vstack([pred.G_late.T, -(Mt @ pred.G_late).T])  # rows: [u_c[k]; u_c[k-d]]
+        self._Gf_u = filt.G_late[:, :m].T.copy()
+        self._Gf_y = filt.G_late[:, m:].T.copy()
         self._PhiM = motor.Phi.T.copy()
         self._GmT = motor.G_late.T.copy()
         self._obs_sd = np.sqrt(np.diag(s.V_y) / dt)
         self._motor_sd = np.sqrt(np.diag(s.V_u) / dt)
+        self._noise_sd = np.concatenate([self._obs_sd, self._motor_sd])
         self.n1, self.m, self.ny = n1, m, ny
+        self._noise = None
+        # the command history is a ring of d slots (u_c[k] overwrites u_c[k-d] in slot k mod d);
+        # instead of shifting it, the FIR taps are rotated: fir_ring[j] applies when u_c[k] goes to slot j
+        d = self.d
+        self._fir_ring = np.zeros((d, d * m, m))
+        for j in range(d):
+            for age in range(1, d + 1):  # u_c[k-age] sits in slot (j - age) mod d
+                slot = (j - age) % d
+                self._fir_ring[j, slot * m:(slot + 1) * m] = self._fir[(d - age) * m:(d - age + 1) * m]
 
     @classmethod
     def from_task(cls, task: Task, variant: str | None = None) -> "OcmPilot":
         return cls(solve(task.aircraft.model, read_parameters(task, variant)), task.dt_s, task.controls)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
-        self._rng = rng
+        if self._noise is not None:
+            self._noise.close()
+        self._noise = NoiseStream(rng, (n_replicas, self.ny + self.m))
         self.p = np.zeros((n_replicas, self.n1))
-        self.q = np.zeros((n_replicas, self.n1))
         self.u = np.zeros((n_replicas, self.m))
         self._seen = np.zeros((self.d + 1, n_replicas, self.ny))  # y + v, ring buffer
-        self._commands = np.zeros((self.d + 1, n_replicas, self.m))  # u_c, ring buffer
+        self._ring = np.zeros((n_replicas, self.d * self.m))  # u_c of the last d ticks
         self._k = 0
 
     def step(self, displays: np.ndarray) -> np.ndarray:
-        k, depth = self._k, self.d + 1
-        n = displays.shape[0]
-        noise = self._rng.standard_normal((n, self.ny + self.m))
-        self._seen[k % depth] = displays + noise[:, : self.ny] * self._obs_sd
-        y_p = self._seen[(k - self.d) % depth]  # slots not yet written hold zeros
-        u_c = -(self.p @ self._gain_p + self.q @ self._gain_q)
-        u_c_late = self._commands[(k - self.d) % depth]
+        k, d, m = self._k, self.d, self.m
+        noise = self._noise.next() * self._noise_sd
+        self._seen[k % (d + 1)] = displays + noise[:, : self.ny]
+        y_p = self._seen[(k - d) % (d + 1)]  # slots not yet written hold zeros
+        slot = slice((k % d) * m, (k % d + 1) * m)
+        u_c_late = self._ring[:, slot]  # u_c[k-d]
+        u_c = -(self.p @ self._gain_p + self._ring @ self._fir_ring[k % d])
         out = self.u
-        self.p = self.p @ self._PhiF + np.hstack([u_c_late, y_p]) @ self._GfT
-        self.q = self.q @ self._PhiP + np.hstack([u_c, u_c_late]) @ self._GpT
-        self.u = self.u @ self._PhiM + (u_c + noise[:, self.ny:] * self._motor_sd) @ self._GmT
-        self._commands[k % depth] = u_c
+        self.p = self.p @ self._PhiF + u_c_late @ self._Gf_u + y_p @ self._Gf_y
+        self.u = self.u @ self._PhiM + (u_c + noise[:, self.ny:]) @ self._GmT
+        self._ring[:, slot] = u_c
         self._k += 1
         return out
 
@@ -94,16 +109,12 @@ def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, 
     discrete linear system s[k+1] = M s[k] + N n[k], n ~ N(0, I); returns (M, N, H) with
     H[name] the row giving each output and control at tick k from s[k].
 
-    s = [x_v, x_d, p, u, u_prev, perceived y+v at k-1..k-d, u_c at k-1..k-d]. The predictor
-    integral is not a state here: q[k] = sum_{i=1..d} e^{A1 (i-1) dt} Gam u_c[k-i] is fixed by the
-    command register (as a state it would carry the vehicle's neutral modes undamped)."""
+    s = [x_v, x_d, p, u, u_prev, perceived y+v at k-1..k-d, u_c at k-1..k-d]."""
     mdl = task.aircraft.model
     iv, idist = task.vehicle_index, task.disturbance_index
     veh = zoh(mdl.A[np.ix_(iv, iv)], mdl.B[iv], task.dt_s)
     filt = task.shaping_filter
     W = np.array([[filt.intensity]])
-    from ..statespace import noise_covariance
-
     Phi_d = scipy.linalg.expm(filt.A * task.dt_s)
     L_d = np.linalg.cholesky(noise_covariance(filt.A, filt.E, W, task.dt_s))
     disp = mdl.output_index(list(pilot.displays))
@@ -122,25 +133,22 @@ def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, 
     M, N = np.zeros((ns, ns)), np.zeros((ns, o))
     seen_last = slice(offs["seen"].start + ny * (d - 1), offs["seen"].stop)
     cmd_last = slice(offs["cmd"].start + m * (d - 1), offs["cmd"].stop)
-    # u_c = -(Lp p + Lq q), q from the command register
+    # u_c = -(Lp p + FIR over the command register); register block i holds u_c[k-1-i]
     Uc = np.zeros((m, ns))
     Uc[:, offs["p"]] = -pilot._gain_p.T
-    Phi1, Gam = pilot._PhiP.T, pilot._GpT.T[:, :m]
-    F = Gam
     for i in range(d):
         b = offs["cmd"].start + m * i
-        Uc[:, b:b + m] = -pilot._gain_q.T @ F
-        F = Phi1 @ F
+        j = d - 1 - i  # the pilot's history is oldest first
+        Uc[:, b:b + m] = -pilot._fir[j * m:(j + 1) * m].T
     # vehicle and disturbance
     M[offs["xv"], offs["xv"]] = veh.Phi
     M[offs["xv"], offs["u"]] = veh.G_late
     M[offs["xd"], offs["xd"]] = Phi_d
     N[offs["xd"], noff["dist"]] = L_d
     # filter: p' = PhiF p + Gf_u u_c[k-d] + Gf_y y_p[k]
-    PhiF, Gf = pilot._PhiF.T, pilot._GfT.T
-    M[offs["p"], offs["p"]] = PhiF
-    M[offs["p"], cmd_last] = Gf[:, :m]
-    M[offs["p"], seen_last] = Gf[:, m:]
+    M[offs["p"], offs["p"]] = pilot._PhiF.T
+    M[offs["p"], cmd_last] = pilot._Gf_u.T
+    M[offs["p"], seen_last] = pilot._Gf_y.T
     # motor: u' = PhiM u + Gm (u_c + v_u)
     Gm = pilot._GmT.T
     M[offs["u"], offs["u"]] = pilot._PhiM.T

@@ -350,7 +350,7 @@ def optimal_attention(model: StateSpace, params: OcmParameters, groups: dict[str
         return params.replace(displays=displays)
 
     def fractions(z):
-        e = np.exp(np.concatenate([[0.0], z]))
+        e = np.exp(np.concatenate([[0.0], np.atleast_1d(z)]))
         return e / e.sum()
 
     def cost(z):

@@ -1,0 +1,58 @@
+"""OCM benchmarks: solve time, the seed 000 sensitivity sweep, Monte Carlo throughput.
+
+    python benchmarks/ocm.py [--replicas 1000] [--duration 90]
+
+Targets: baseline solve < 0.5 s; whole sweep < 30 s; 1,000 replicas x 90 s at 100 Hz with the
+OCM pilot >= 50,000 replica-seconds per wall second (aggregate real-time factor).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from simpilot.comparisons.f14_sensitivity import cases, run_sweeps
+from simpilot.pilots.ocm_solver import read_parameters, solve
+from simpilot.runner import run_scores
+from simpilot.task import load_task
+
+TASK = Path(__file__).resolve().parents[1] / "tasks" / "f14_tracking.toml"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--replicas", type=int, default=1000)
+    ap.add_argument("--duration", type=float, default=90.0, help="sim seconds per replica (default 90)")
+    args = ap.parse_args()
+    task = load_task(TASK, "filtered_noise")
+    params = read_parameters(task)
+
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        sol = solve(task.aircraft.model, params)
+        times.append(time.perf_counter() - t0)
+    print(f"F-14 baseline solve: best {min(times):.3f} s, median {sorted(times)[2]:.3f} s "
+          f"({sol.iterations} fixed-point iterations)   target < 0.5 s")
+
+    t0 = time.perf_counter()
+    run_sweeps(task, progress=False)
+    print(f"sensitivity sweep ({len(cases(task))} solves + optimal attention): {time.perf_counter() - t0:.1f} s"
+          "   target < 30 s")
+
+    _, one = run_scores(task, "ocm", n_replicas=1, seed=0, duration_s=args.duration)
+    per_replica = one * args.replicas
+    print(f"\nMonte Carlo, OCM pilot, {args.duration:g} s at {1 / task.dt_s:g} Hz, filtered-noise reticle, no log")
+    print(f"{'replicas':>9} {'chunks':>7} {'wall s':>8} {'replica-s/s':>12} {'vs per-replica loop':>20}")
+    print(f"{1:>9} {1:>7} {one:>8.2f} {args.duration / one:>12,.0f} {'1.0x':>20}")
+    for chunks in (1, 2):
+        _, wall = run_scores(task, "ocm", n_replicas=args.replicas, seed=0, duration_s=args.duration, chunks=chunks)
+        rate = args.replicas * args.duration / wall
+        print(f"{args.replicas:>9} {chunks:>7} {wall:>8.2f} {rate:>12,.0f} {per_replica / wall:>19.1f}x")
+    print("per-replica loop: the same replicas run one at a time (one replica's time x replicas)")
+    print("target: >= 50,000 replica-s/s at 1,000 replicas")
+
+
+if __name__ == "__main__":
+    main()

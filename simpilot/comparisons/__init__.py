@@ -1,0 +1,27 @@
+"""Comparison scripts that redraw the seeds' tables and figures (``simpilot compare NAME``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..task import load_task
+
+TASKS = Path(__file__).resolve().parents[2] / "tasks"
+
+
+def f14_sensitivity(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
+    from .f14_sensitivity import run_sweeps, write_outputs
+
+    task = load_task(task_path or TASKS / "f14_tracking.toml")
+    points, split, best = run_sweeps(task, progress)
+    return write_outputs(points, split, best, out)
+
+
+COMPARISONS = {"f14-sensitivity": f14_sensitivity}
+
+
+def run_comparison(name: str, out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
+    if name not in COMPARISONS:
+        raise ConfigError(f"unknown comparison {name!r}; known: {', '.join(COMPARISONS)}")
+    return COMPARISONS[name](out, task_path, progress)

@@ -1,0 +1,163 @@
+"""The Optimal Control Model: solver properties, frequency-domain consistency, failures, and
+the time-domain pilot against the predictions (Monte Carlo)."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.special import erfc
+
+from simpilot.montecarlo import montecarlo
+from simpilot.pilots.ocm import OcmPilot, discrete_rms
+from simpilot.pilots.ocm_solver import OcmError, optimal_attention, read_parameters, solve
+from simpilot.task import load_task
+
+SMALL = Path(__file__).parent / "data" / "integrator_task.toml"
+
+
+@pytest.fixture(scope="module")
+def small():
+    return load_task(SMALL)
+
+
+@pytest.fixture(scope="module")
+def small_solution(small):
+    return solve(small.aircraft.model, read_parameters(small))
+
+
+@pytest.fixture(scope="module")
+def f14_solution(task):
+    return solve(task.aircraft.model, read_parameters(task))
+
+
+def test_motor_time_constants_are_met(f14_solution, small_solution):
+    np.testing.assert_allclose(np.diag(f14_solution.T_N), [0.1, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(np.diag(small_solution.T_N), [0.1], rtol=1e-6)
+
+
+def test_noise_intensities_are_at_their_fixed_point(f14_solution):
+    """V_y = pi rho0/f sigma^2 / N^2 with N = erfc(a / (sqrt 2 sigma)) from the solution's own
+    variances; V_u = pi rho_m sigma_u^2 (seed 001 eqs 2.5-2.8, 2.13)."""
+    s = f14_solution
+    var = np.einsum("ij,jk,ik->i", s.C1, s.X, s.C1)
+    for i, d in enumerate(s.params.displays):
+        N = max(erfc(d.threshold / np.sqrt(2 * var[i])), 1e-4)
+        expected = np.pi * s.params.observation_noise_ratio / d.attention * var[i] / N**2
+        assert s.V_y[i, i] == pytest.approx(expected, rel=1e-5)
+    var_u = np.diag(s.X)[-2:]
+    np.testing.assert_allclose(np.diag(s.V_u), np.pi * 1e-6 * var_u, rtol=1e-5)
+
+
+def test_covariance_matches_the_frequency_domain(small, small_solution):
+    """sigma_e^2 = (1/pi) int |S|^2 (Phi_dd + |Y_c|^2 Phi_rem) d omega with S = 1/(1 + Y_c Y_p . [1, s]):
+    the describing function and remnant reproduce the covariance solution."""
+    s = small_solution
+    w = np.logspace(-3, 3, 4001)
+    Yp = s.describing_function(w)[:, 0, :]  # displays: error, error rate
+    rem = s.remnant_spectrum(w)[:, 0, 0].real
+    Yc = 2.0 / (1j * w)
+    filt = small.shaping_filter
+    dist = np.array([filt.spectrum(x) for x in w])
+    S = 1.0 / (1.0 + Yc * (Yp[:, 0] + 1j * w * Yp[:, 1]))
+    phi_e = np.abs(S) ** 2 * (dist + np.abs(Yc) ** 2 * rem)
+    var = np.trapezoid(phi_e * w, np.log(w)) / np.pi
+    assert np.sqrt(var) == pytest.approx(s.output_rms()["error_deg"], rel=5e-3)
+
+
+def test_describing_function_is_crossover_like(small_solution):
+    """Y_p Y_c ~ omega_c e^{-j omega tau_e} / (j omega) for a K/s element: near crossover the
+    open loop falls at -20 dB/decade."""
+    w = np.array([1.0, 2.0, 4.0])
+    Yp = small_solution.describing_function(w)[:, 0, :]
+    L = (2.0 / (1j * w)) * (Yp[:, 0] + 1j * w * Yp[:, 1])
+    slope = np.diff(20 * np.log10(np.abs(L))) / np.diff(np.log10(w))
+    assert np.all((slope < -10) & (slope > -30))
+
+
+def test_attention_shifts_errors_and_the_optimum_is_no_worse(task, f14_solution):
+    params = read_parameters(task)
+    groups = {"elevation": ["mu_error_deg", "mu_error_rate_deg_s"], "azimuth": ["lambda_deg", "lambda_rate_deg_s"]}
+    more_elev = params.replace(displays=tuple(
+        dataclasses.replace(d, attention=0.8 if d.name.startswith("mu") else 0.2) for d in params.displays))
+    s = solve(task.aircraft.model, more_elev).output_rms()
+    base = f14_solution.output_rms()
+    assert s["mu_error_deg"] < base["mu_error_deg"] and s["lambda_deg"] > base["lambda_deg"]
+    f, best = optimal_attention(task.aircraft.model, params, groups)
+    assert sum(f.values()) == pytest.approx(1.0)
+    assert best.cost() <= f14_solution.cost() * (1 + 1e-9)
+
+
+def test_solver_failures_are_named(task, small):
+    m = small.aircraft.model
+    dead = dataclasses.replace(m, B=np.zeros_like(m.B), D=np.zeros_like(m.D))
+    with pytest.raises(OcmError, match="control Riccati"):
+        solve(dead, read_parameters(small))
+    with pytest.raises(OcmError, match="did not converge"):
+        solve(task.aircraft.model, read_parameters(task), max_iter=3)
+    unknown = read_parameters(small).replace(output_weights={"nonsense": 1.0})
+    with pytest.raises(OcmError, match="not an output"):
+        solve(m, unknown)
+
+
+def test_delay_must_be_whole_ticks(small):
+    from simpilot.errors import ConfigError
+
+    sol = solve(small.aircraft.model, read_parameters(small).replace(delay_s=0.205))
+    with pytest.raises(ConfigError, match="whole number"):
+        OcmPilot(sol, small.dt_s, small.controls)
+
+
+def test_monte_carlo_agrees_with_the_predictions(small):
+    """200 replicas: every score within 2 % of the continuous prediction or the prediction in the
+    95 % CI, and the exact discrete-loop statistics inside the 99 % band of the Monte Carlo."""
+    rep = montecarlo(small, "ocm", 200, seed=0)
+    assert rep.run_in_s > small.run_in_s  # chosen from the slowest loop mode
+    for c in rep.checks:
+        assert c.agrees(c.continuous, 0.02), c
+        assert c.discrete == pytest.approx(c.mc, rel=3 * (c.mc_high - c.mc_low) / c.mc / 2), c
+
+
+def test_discrete_loop_differs_from_continuous_only_by_discretisation(small):
+    """Halving dt halves the discrete-continuous gap (first-order effect of the held control
+    and held sampled noises)."""
+    gaps = []
+    for dt in (0.02, 0.01):
+        t = dataclasses.replace(small, dt_s=dt)
+        pilot = OcmPilot.from_task(t)
+        disc, _ = discrete_rms(t, pilot)
+        cont = pilot.solution.output_rms()
+        gaps.append(disc["u"] / cont["u"] - 1)
+    assert 0 < gaps[1] < gaps[0]
+    assert gaps[1] / gaps[0] == pytest.approx(0.5, abs=0.15)
+
+
+def test_undetectable_displays_are_named(small):
+    """Seeing only the disturbance leaves the plant's integrator unobservable."""
+    params = read_parameters(small)
+    blind = params.replace(displays=(dataclasses.replace(params.displays[0], name="disturbance_deg"),))
+    with pytest.raises(OcmError, match="filter Riccati.*not detectable"):
+        solve(small.aircraft.model, blind)
+
+
+def test_cli_predict_montecarlo_compare(capsys, tmp_path, small):
+    from simpilot.cli import main
+
+    assert main(["predict", str(SMALL), "--all"]) == 0
+    out = capsys.readouterr().out
+    assert "sigma error_deg" in out and "motor time constants [0.1]" in out and "describing function" in out
+    assert main(["montecarlo", str(SMALL), "--replicas", "40", "--chunks", "1", "--window", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "error_deg" in out and "agrees" in out
+    code = main(["predict", str(SMALL), "--variant", "nonsense"])
+    assert code == 2 and "variants" in capsys.readouterr().err
+
+
+def test_parallel_chunks_are_reproducible(small):
+    from simpilot.runner import run_scores
+
+    a, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=2)
+    b, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=2)
+    c, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=1)
+    np.testing.assert_array_equal(a["error_deg"], b["error_deg"])
+    assert a["error_deg"].shape == (6,) and not np.allclose(a["error_deg"], c["error_deg"])
