@@ -60,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
 
     cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
     cp.add_argument("name", choices=sorted(COMPARISONS))
-    cp.add_argument("--task", type=Path, default=None, help="task file (default: the bundled one)")
+    cp.add_argument("--task", type=Path, default=None, help="task file (default tasks/f14_tracking.toml)")
     cp.add_argument("--out", type=Path, default=None, help="output folder (default logs/compare/NAME)")
 
     pr = sub.add_parser("predict", help="the OCM's steady-state predictions for a task")
@@ -162,8 +162,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     print(f"{task.name}\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
           f"seed {args.seed}, {rep.chunks} parallel chunk(s)")
     print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
-    print(f"  MC = sqrt(mean window mean square) [95% CI]; continuous = the model's prediction; "
-          f"discrete = exact statistics of the simulated loop")
+    print("  MC = sqrt(mean window mean square) [95% CI]; continuous = the model's prediction "
+          "(OCM: for its own filtered-noise reticle); discrete = exact statistics of the simulated loop "
+          "with this disturbance")
     print(f"  {'score':<14} {'continuous':>10} {'discrete':>10} {'Monte Carlo':>10} {'95% CI':>21} "
           f"{'MC/cont':>8} {'MC/disc':>8}  agrees (<= {100 * args.tolerance:g}% or in CI)")
     for c in rep.checks:

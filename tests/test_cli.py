@@ -1,6 +1,5 @@
 """The command line: runs, summaries, one-line errors, Ctrl-C."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -30,8 +29,8 @@ def test_run_prints_scores_with_ci_and_writes_a_log(capsys, tmp_path):
     assert got["mu_error_deg"].shape == (5, 3000) and got.metadata["seed"] == "3"
 
 
-def test_run_without_log(capsys, tmp_path):
-    os.chdir(tmp_path)
+def test_run_without_log(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     code, out, _ = run_cli(capsys, "run", TASK, "--pilot", "none", "--duration", 21, "--no-log")
     assert code == 0 and "log:" not in out and not (tmp_path / "logs").exists()
 

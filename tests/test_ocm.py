@@ -161,3 +161,13 @@ def test_parallel_chunks_are_reproducible(small):
     c, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=1)
     np.testing.assert_array_equal(a["error_deg"], b["error_deg"])
     assert a["error_deg"].shape == (6,) and not np.allclose(a["error_deg"], c["error_deg"])
+
+
+def test_sum_of_sines_matches_the_exact_discrete_prediction(small):
+    """With the sines the loop's statistics are still exact: noises by Lyapunov, each sine by the
+    discrete loop's frequency response; the Monte Carlo must fall in its 99 % band."""
+    sines = dataclasses.replace(small, disturbance=dataclasses.replace(small.disturbance, kind="sum_of_sines"))
+    rep = montecarlo(sines, "ocm", 100, seed=1, window_s=20.48)
+    for c in rep.checks:
+        assert c.discrete == pytest.approx(c.mc, rel=3 * (c.mc_high - c.mc_low) / c.mc / 2), c
+    assert rep.checks[0].discrete != pytest.approx(rep.checks[0].continuous, rel=1e-3)

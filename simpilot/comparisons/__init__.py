@@ -7,7 +7,8 @@ from pathlib import Path
 from ..errors import ConfigError
 from ..task import load_task
 
-TASKS = Path(__file__).resolve().parents[2] / "tasks"
+#: default task files, relative to the working directory (the repository root)
+TASKS = Path("tasks")
 
 
 def f14_sensitivity(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:

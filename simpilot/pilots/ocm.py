@@ -104,10 +104,11 @@ class OcmPilot:
         return out
 
 
-def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], slice, slice]:
     """The simulated loop (vehicle ZOH, exact filtered-noise disturbance, this pilot) as one
-    discrete linear system s[k+1] = M s[k] + N n[k], n ~ N(0, I); returns (M, N, H) with
-    H[name] the row giving each output and control at tick k from s[k].
+    discrete linear system s[k+1] = M s[k] + N n[k], n ~ N(0, I); returns (M, N, H, xd, wd) with
+    H[name] the row giving each output and control at tick k from s[k], xd the disturbance
+    states in s and wd the disturbance noise in n.
 
     s = [x_v, x_d, p, u, u_prev, perceived y+v at k-1..k-d, u_c at k-1..k-d]."""
     mdl = task.aircraft.model
@@ -178,16 +179,33 @@ def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, 
         row = np.zeros(ns)
         row[offs["u"].start + j] = 1.0
         H[name] = row
-    return M, N, H
+    return M, N, H, offs["xd"], noff["dist"]
 
 
 def discrete_rms(task: Task, pilot: OcmPilot) -> tuple[dict[str, float], float]:
-    """Stationary RMS of every output and control of the simulated discrete loop (discrete
-    Lyapunov equation), and the loop's slowest decay rate (1/s) for choosing a run-in."""
-    M, N, H = discrete_loop(task, pilot)
+    """Stationary RMS of every output and control of the simulated discrete loop, and the loop's
+    slowest decay rate (1/s) for choosing a run-in.
+
+    Filtered-noise reticle: the discrete Lyapunov equation of the whole loop. Sum of sines: the
+    pilot's noises by the Lyapunov equation with the reticle noise off, plus, per sine, the
+    steady-state response to the reticle states x_d[k] = Im(g e^{j omega k dt}) as an exogenous
+    input (whole periods: the sines' powers add)."""
+    M, N, H, xd, wd = discrete_loop(task, pilot)
     rho = float(np.max(np.abs(np.linalg.eigvals(M))))
     if rho >= 1:
         raise ConfigError(f"the discrete OCM loop is unstable (spectral radius {rho:.6f})")
+    sines = task.disturbance.kind == "sum_of_sines"
+    if sines:
+        N = N.copy()
+        N[:, wd] = 0.0
     P = scipy.linalg.solve_discrete_lyapunov(M, N @ N.T)
-    rms = {name: float(np.sqrt(max(row @ P @ row, 0.0))) for name, row in H.items()}
-    return rms, -np.log(rho) / task.dt_s
+    ms = {name: max(row @ P @ row, 0.0) for name, row in H.items()}
+    if sines:
+        others = np.setdiff1d(np.arange(M.shape[0]), np.arange(M.shape[0])[xd])
+        Moo, Mod = M[np.ix_(others, others)], M[others, xd]
+        for w, g in zip(task.sines.omega_rad_s, task.make_disturbance()._g):
+            z = np.exp(1j * w * task.dt_s)
+            amp = np.linalg.solve(z * np.eye(len(others)) - Moo, Mod @ g)
+            for name, row in H.items():
+                ms[name] += abs(row[others] @ amp + row[xd] @ g) ** 2 / 2
+    return {name: float(np.sqrt(v)) for name, v in ms.items()}, -np.log(rho) / task.dt_s

@@ -1,0 +1,32 @@
+"""`simpilot compare f14-sensitivity`: files written, and the trends seed 000 Sec. 4 describes."""
+
+import csv
+
+from simpilot.cli import main
+from tests.conftest import TASK
+
+
+def test_f14_sensitivity_writes_plots_and_tables(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "f14-sensitivity", "--task", str(TASK), "--out", str(out)]) == 0
+    for name in ("attention.png", "observation_noise.png", "motor_noise.png", "delay.png",
+                 "f14_sensitivity.md", "f14_sensitivity.csv"):
+        assert (out / name).stat().st_size > 0
+    rows = list(csv.DictReader(open(out / "f14_sensitivity.csv")))
+    by = {}
+    for r in rows:
+        by.setdefault((r["study"], r["series"]), []).append((float(r["x"]), {k: float(r[k]) for k in r if k not in ("study", "series", "x")}))
+    los = lambda study, series: [s["los_deg"] for _, s in sorted(by[(study, series)], key=lambda p: p[0])]  # noqa: E731
+    # more observation noise or more delay: larger LOS error (Figs 4.2, 4.4)
+    assert all(b > a for a, b in zip(los("observation_noise", "visual"), los("observation_noise", "visual")[1:]))
+    assert all(b > a for a, b in zip(los("delay", "baseline"), los("delay", "baseline")[1:]))
+    # motion cues never hurt, and help little with the disturbance on the reticle (Fig 4.5)
+    for v, mo in zip(los("observation_noise", "visual"), los("observation_noise", "visual+motion")):
+        assert mo <= v * (1 + 1e-9) and mo > 0.9 * v
+    # finer thresholds cut the azimuth error most (Fig 4.6)
+    vis = dict(by[("observation_noise", "visual")])[-20.0]
+    res = dict(by[("observation_noise", "visual resolution 0.05 deg")])[-20.0]
+    assert res["lambda_deg"] / vis["lambda_deg"] < res["mu_error_deg"] / vis["mu_error_deg"] < 1
+    # attention: the optimum is no worse than any swept split (Fig 4.1)
+    optimum = next(r for r in rows if r["study"] == "attention_optimum")
+    assert float(optimum["los_deg"]) <= min(los("attention", "baseline")) * 1.01
