@@ -14,6 +14,10 @@ import threading
 import numpy as np
 
 
+#: draw ahead on a worker thread (off when every core already runs a loop, e.g. parallel chunks)
+THREADED = True
+
+
 class NoiseStream:
     def __init__(self, rng: np.random.Generator, shape: tuple[int, int], block_ticks: int = 64, depth: int = 3):
         self._rng = rng
@@ -23,8 +27,9 @@ class NoiseStream:
         self._stop = threading.Event()
         self._current = np.zeros((0, *shape))
         self._i = 0
-        self._thread = threading.Thread(target=self._produce, daemon=True)
-        self._thread.start()
+        self._threaded = THREADED
+        if self._threaded:
+            threading.Thread(target=self._produce, daemon=True).start()
 
     def _produce(self) -> None:
         while not self._stop.is_set():
@@ -38,7 +43,10 @@ class NoiseStream:
 
     def next(self) -> np.ndarray:
         if self._i == len(self._current):
-            self._current = self._queue.get()
+            if self._threaded:
+                self._current = self._queue.get()
+            else:
+                self._current = self._rng.standard_normal((self._block, *self._shape))
             self._i = 0
         sample = self._current[self._i]
         self._i += 1

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from . import __version__
+from . import __version__, noise
 from .analysis import ScoreAccumulator
 from .disturbance import SumOfSines
 from .errors import SimulationError
@@ -124,7 +124,9 @@ def run(
 
 def _chunk_scores(task: Task, pilot: str, n_replicas: int, seed: np.random.SeedSequence,
                   duration_s: float, blas_threads: int | None = None) -> dict[str, np.ndarray]:
-    with threadpool_limits(blas_threads):  # parallel chunks: one BLAS thread each
+    if blas_threads is not None:  # a parallel chunk: one BLAS thread, noise drawn inline
+        noise.THREADED = False
+    with threadpool_limits(blas_threads):
         out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
     if out.result.status != "completed":
         raise SimulationError("a Monte Carlo chunk was interrupted")
