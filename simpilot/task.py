@@ -68,12 +68,12 @@ class Task:
 
     @cached_property
     def disturbance_index(self) -> np.ndarray:
-        return np.array(self.aircraft.model.state_index(list(self.disturbance.states), "disturbance state"))
+        return np.array(self.aircraft.model.state_index(list(self.disturbance.states), "disturbance state"), dtype=int)
 
     @cached_property
     def vehicle_index(self) -> np.ndarray:
         d = set(self.disturbance_index.tolist())
-        return np.array([i for i in range(len(self.aircraft.model.states)) if i not in d])
+        return np.array([i for i in range(len(self.aircraft.model.states)) if i not in d], dtype=int)
 
     @cached_property
     def shaping_filter(self) -> ShapingFilter:

@@ -30,3 +30,20 @@ def test_f14_sensitivity_writes_plots_and_tables(tmp_path, capsys):
     # attention: the optimum is no worse than any swept split (Fig 4.1)
     optimum = next(r for r in rows if r["study"] == "attention_optimum")
     assert float(optimum["los_deg"]) <= min(los("attention", "baseline")) * 1.01
+
+
+def test_hess_comparison_writes_bode_plots_and_table(tmp_path):
+    """A shortened experiment (2 runs, 20.48 s window) through the real command."""
+    text = (TASK.parent / "hess_table1.toml").read_text()
+    short = text.replace("period_s = 40.96", "period_s = 20.48").replace("runs_per_case = 8", "runs_per_case = 2")
+    assert short != text
+    data = tmp_path / "hess_table1.toml"
+    data.write_text(short)
+    out = tmp_path / "hess"
+    assert main(["compare", "hess", "--task", str(data), "--out", str(out)]) == 0
+    md = (out / "hess.md").read_text()
+    for case in ("| K |", "| K/s |", "| K/s^2 |", "| K/s(s-1) |", "| K/s peripheral |"):
+        assert case in md
+    assert len(list(out.glob("hess_*.png"))) >= 5
+    rows = list(csv.DictReader(open(out / "hess.csv")))
+    assert {r["quantity"] for r in rows} == {"describing_function", "remnant_error_injected"}

@@ -19,7 +19,13 @@ def f14_sensitivity(out: Path, task_path: Path | None = None, progress: bool = T
     return write_outputs(points, split, best, out)
 
 
-COMPARISONS = {"f14-sensitivity": f14_sensitivity}
+def hess(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
+    from .hess import run_all, write_outputs
+
+    return write_outputs(run_all(task_path or TASKS / "hess_table1.toml", progress=progress), out)
+
+
+COMPARISONS = {"f14-sensitivity": f14_sensitivity, "hess": hess}
 
 
 def run_comparison(name: str, out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:

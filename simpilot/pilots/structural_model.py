@@ -1,0 +1,345 @@
+"""Hess's structural model of the adaptive pilot (seed 003): the mathematics.
+
+Fig. 1 of the seed is not printed. The block diagram used here is read from the text:
+
+    e -> Y_de -> e_d -+- K_e ------------------------ (switch 0) -+
+                      +- s e^{-tau_1 s} K_edot ----- (switch 1) -+-> e^{-tau_0 s} -> u_c
+    u_c -> (+) -> Y_P1 Y_pn -> u_delta -> Y_c -> m,   e = d - m
+            ^- (Y_f + Y_m) u_delta  (both fed back negatively)
+
+    Y_pn = w_n^2 / (s^2 + 2 z_n w_n s + w_n^2)   open-loop neuromuscular dynamics
+    Y_f  = K_1 s / (s + 1/T_1)                    muscle-spindle washout ("the loop involving Y_f alone")
+    Y_m  = K_2 s / (s + 1/T_2)^k, T_2 = T_1       near crossover u_m ~ K_2 s^(1-k) u_delta: the rate of the
+                                                  controlled-element output (Y_c ~ K/s^k) due to control
+    Y_P1 = 1                                      no pulsing logic
+
+Settled by the one quantitative property of the text: K_edot "as large as possible under the single
+constraint of guaranteeing only absolute stability in the rate tracking loop". With this reading the
+Table 1 gains sit within a few per cent of the critical gain of the switch-position-1 loop in five of
+six cases; the alternatives (Y_m without the s, Y_m fed from the spindle output, (s + 1/T_2)^k in the
+numerator) miss by factors of 2 to 100 (`rate_loop_critical_ratio`, reported by `simpilot compare hess`).
+
+Frequency domain with the switch averaged (Eqs 1, 6, 7): |Y_p| = exp[(1 - P_1) ln|Y_p0| + P_1 ln|Y_p1|],
+arg Y_p = (1 - P_1) arg Y_p0 + P_1 arg Y_p1. Output-injected remnant
+Phi_nn_u = rho sigma_ed^2 / (K^2 |Y_de|^2) (1/T_3)^2 / (w^2 + (1/T_3)^2), 1/T_3 the natural frequency of
+the closed-loop neuromuscular roots; the equivalent error-injected remnant is Eq. 5.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import signal
+
+from ..analysis import Margins, loop_margins
+from ..config import read_toml
+from ..errors import ConfigError
+
+
+def _poly(p) -> np.ndarray:
+    return np.atleast_1d(np.asarray(p, float))
+
+
+@dataclass(frozen=True)
+class ControlledElement:
+    """Y_c = gain num(s) / den(s) (descending powers)."""
+
+    name: str
+    gain: float
+    num: np.ndarray
+    den: np.ndarray
+
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        return self.gain * np.polyval(self.num, s) / np.polyval(self.den, s)
+
+
+@dataclass(frozen=True)
+class StructuralParameters:
+    k: int
+    K_e: float
+    K_edot: float
+    K2: float
+    P1: float
+    T1_s: float
+    K1: float = 1.0
+    tau_0_s: float = 0.14
+    tau_1_s: float = 0.2
+    omega_n_rad_s: float = 10.0
+    zeta_n: float = 0.707
+    rho: float = 0.38
+    display_gain: float = 1.0
+
+
+@dataclass(frozen=True)
+class HessCase:
+    name: str
+    element: ControlledElement
+    params: StructuralParameters
+
+
+def read_cases(path: str | Path) -> tuple[list[HessCase], dict]:
+    """Table 1 cases and the experiment settings of a structural-model data file."""
+    root, _ = read_toml(path)
+    fixed = root.section("model")
+    common = dict(
+        K1=fixed.number("K1", positive=True), tau_0_s=fixed.number("tau_0_s", nonnegative=True),
+        tau_1_s=fixed.number("tau_1_s", nonnegative=True), omega_n_rad_s=fixed.number("omega_n_rad_s", positive=True),
+        zeta_n=fixed.number("zeta_n", positive=True), rho=fixed.number("rho", nonnegative=True),
+        display_gain=fixed.number("display_gain", positive=True),
+    )
+    cases = []
+    for c in root.sections("cases"):
+        num, den = c.data.get("num"), c.data.get("den")
+        if not (isinstance(num, list) and isinstance(den, list) and num and den):
+            raise ConfigError(f"{c.where}: 'num' and 'den' must be non-empty coefficient lists")
+        from ..config import check_number
+
+        num = [check_number(v, f"{c.where}: num") for v in num]
+        den = [check_number(v, f"{c.where}: den") for v in den]
+        if len(np.trim_zeros(num, "f")) > len(np.trim_zeros(den, "f")):
+            raise ConfigError(f"{c.where}: controlled element is improper (num degree > den degree)")
+        p1 = c.number("P1", nonnegative=True)
+        if p1 > 1:
+            raise ConfigError(f"{c.where}: P1 = {p1} is a probability and must be <= 1")
+        params = StructuralParameters(
+            k=c.integer("k", minimum=0), K_e=c.number("K_e"), K_edot=c.number("K_edot"), K2=c.number("K2"),
+            P1=p1, T1_s=c.number("T1_s", positive=True), **common,
+        )
+        gain = c.data.get("gain", 1.0)
+        auto = gain == "auto"
+        element = ControlledElement(c.string("name"), 1.0 if auto else c.number("gain", positive=True),
+                                    _poly(num), _poly(den))
+        if auto:
+            element = auto_gain(element, params)
+        cases.append(HessCase(c.string("name"), element, params))
+    if not cases:
+        raise ConfigError(f"{root.where}: no [[cases]]")
+    return cases, root.section("experiment").data
+
+
+#: readings of the unprinted Fig. 1: (Y_m form, topology). "rate"/"parallel" is the one used.
+Y_M_FORMS = {
+    "rate": "K2 s / (s + 1/T2)^k",
+    "position": "K2 / (s + 1/T2)^k",
+    "numerator": "K2 (s + 1/T2)^k / s^k",
+}
+TOPOLOGIES = {
+    "parallel": "Y_f and Y_m both driven by u_delta",
+    "spindle-series": "Y_m driven by the spindle output Y_f u_delta",
+}
+
+
+class StructuralModel:
+    """Element transfer functions and the switch-averaged pilot of one parameter set."""
+
+    def __init__(self, p: StructuralParameters, y_m_form: str = "rate", topology: str = "parallel"):
+        self.p = p
+        a = 1.0 / p.T1_s
+        w, z = p.omega_n_rad_s, p.zeta_n
+        self.pn = (_poly([w * w]), _poly([1.0, 2 * z * w, w * w]))
+        self.f = (_poly([p.K1, 0.0]), _poly([1.0, a]))
+        lag = np.poly([-a] * p.k) if p.k else _poly([1.0])
+        self.m = {
+            "rate": (_poly([p.K2, 0.0]), lag),
+            "position": (_poly([p.K2]), lag),
+            "numerator": (p.K2 * lag, np.poly([0.0] * p.k) if p.k else _poly([1.0])),
+        }[y_m_form]
+        self.topology = topology
+
+    # --- elements ------------------------------------------------------------------------------
+    @staticmethod
+    def _eval(tf, s):
+        return np.polyval(tf[0], s) / np.polyval(tf[1], s)
+
+    def Y_pn(self, s):
+        return self._eval(self.pn, s)
+
+    def Y_f(self, s):
+        return self._eval(self.f, s)
+
+    def Y_m(self, s):
+        return self._eval(self.m, s)
+
+    def inner_tf(self) -> tuple[np.ndarray, np.ndarray]:
+        """u_c -> u_delta: Y_pn / (1 + Y_pn (Y_f + Y_m)) as (num, den)."""
+        (npn, dpn), (nf, df), (nm, dm) = self.pn, self.f, self.m
+        if self.topology == "parallel":  # H = Y_f + Y_m
+            fb_num, fb_den = np.polyadd(np.polymul(nf, dm), np.polymul(nm, df)), np.polymul(df, dm)
+        else:  # H = Y_f (1 + Y_m)
+            fb_num, fb_den = np.polymul(nf, np.polyadd(dm, nm)), np.polymul(df, dm)
+        num = np.polymul(npn, fb_den)
+        den = np.polyadd(np.polymul(dpn, fb_den), np.polymul(npn, fb_num))
+        return num, den
+
+    def inner(self, s):
+        num, den = self.inner_tf()
+        return np.polyval(num, s) / np.polyval(den, s)
+
+    def neuromuscular_frequency(self) -> float:
+        """1/T_3: undamped natural frequency of the closed-loop neuromuscular roots: the complex
+        pair nearest w_n, or, when the inner loop is overdamped (Y_c = K: Y_m = K_2 s), the
+        quadratic factor of its two largest real roots, sqrt(r1 r2)."""
+        roots = np.roots(self.inner_tf()[1])
+        cplx = roots[np.abs(roots.imag) > 1e-9]
+        if cplx.size:
+            return float(np.abs(cplx[np.argmin(np.abs(np.abs(cplx) - self.p.omega_n_rad_s))]))
+        r = np.sort(np.abs(roots.real))[-2:]
+        return float(np.sqrt(r[0] * r[1]))
+
+    def pilot(self, s, position: int):
+        """Y_p,i(s): e -> u_delta with the switch held in position i (0: error, 1: error rate)."""
+        p = self.p
+        path = p.K_e if position == 0 else p.K_edot * s * np.exp(-p.tau_1_s * s)
+        return p.display_gain * path * np.exp(-p.tau_0_s * s) * self.inner(s)
+
+    def averaged(self, omega: np.ndarray) -> np.ndarray:
+        """Eqs 6-7: log magnitudes and (unwrapped) phases averaged with weights 1 - P1, P1."""
+        s = 1j * np.asarray(omega, float)
+        y0, y1 = self.pilot(s, 0), self.pilot(s, 1)
+        P1 = self.p.P1
+        mag = np.exp((1 - P1) * np.log(np.abs(y0)) + P1 * np.log(np.abs(y1)))
+        phase = (1 - P1) * np.unwrap(np.angle(y0)) + P1 * np.unwrap(np.angle(y1))
+        return mag * np.exp(1j * phase)
+
+    # --- remnant -------------------------------------------------------------------------------
+    def remnant_shape(self, omega: np.ndarray) -> np.ndarray:
+        """(1/T_3)^2 / (w^2 + (1/T_3)^2)."""
+        b = self.neuromuscular_frequency()
+        return b * b / (np.asarray(omega) ** 2 + b * b)
+
+    def output_remnant(self, omega, element: ControlledElement, sigma_ed2: float) -> np.ndarray:
+        """Phi_nn_u (two-sided PSD)."""
+        return self.p.rho * sigma_ed2 / (element.gain**2 * self.p.display_gain**2) * self.remnant_shape(omega)
+
+    def error_remnant(self, omega, element: ControlledElement, sigma_ed2: float) -> np.ndarray:
+        """Eq. 5: [Phi_nn_u / |1 + Y_p,i Y_c|^2]' |1 + Y_p Y_c|^2 / |Y_p|^2."""
+        s = 1j * np.asarray(omega, float)
+        yc = element(s)
+        phi_u = self.output_remnant(omega, element, sigma_ed2)
+        P1 = self.p.P1
+        avg = (1 - P1) * phi_u / np.abs(1 + self.pilot(s, 0) * yc) ** 2 + P1 * phi_u / np.abs(1 + self.pilot(s, 1) * yc) ** 2
+        yp = self.averaged(omega)
+        return avg * np.abs(1 + yp * yc) ** 2 / np.abs(yp) ** 2
+
+    def error_variance_terms(self, element: ControlledElement, sines_omega: np.ndarray,
+                             sines_amp: np.ndarray) -> tuple[float, float]:
+        """(A, B) of sigma_ed^2 = A + B sigma_ed^2 in the switch-averaged loop S = 1/(1 + Y_p Y_c):
+        A from the sines, B sigma_ed^2 the error due to the output remnant that sigma_ed^2 scales.
+        B >= 1 (Y_c = K: the remnant passes straight to the error) leaves no finite closure: the
+        seed normalises remnant spectra by sigma_ed^2 and never closes it."""
+        yc = element(1j * sines_omega)
+        A = float(np.sum(sines_amp**2 / 2 * np.abs(1 / (1 + self.averaged(sines_omega) * yc)) ** 2))
+
+        # (1/pi) int_0^inf |Y_c S|^2 Phi_nn_u / sigma^2 dw on a log grid (trapezoid in ln w); the
+        # remnant shape falls as w^-2 beyond 1/T_3, so 1e4 rad/s bounds the tail
+        w = np.logspace(-4, 4, 40001)
+        S = 1 / (1 + self.averaged(w) * element(1j * w))
+        g = np.abs(element(1j * w) * S) ** 2 * self.output_remnant(w, element, 1.0)
+        B = float(np.trapezoid(g * w, np.log(w)) / np.pi)
+        return A, B
+
+    # --- loop properties -----------------------------------------------------------------------
+    def margins(self, element: ControlledElement) -> tuple[Margins, float]:
+        """Crossover (first 0 dB crossing) and phase margin of the averaged open loop Y_p Y_c, and
+        the effective delay tau_e = (pi/2 - PM) / w_c of the crossover model w_c e^{-tau_e s} / s."""
+        w = np.logspace(-2, 2, 8000)
+        mg = loop_margins(w, self.averaged(w) * element(1j * w), crossing="first")
+        tau_e = (np.pi / 2 - np.radians(mg.phase_margin_deg)) / mg.crossover_rad_s
+        return mg, float(tau_e)
+
+    def rate_loop_tf(self, element: ControlledElement) -> tuple[np.ndarray, np.ndarray, float]:
+        """Switch-1 loop without its gain: s Y_de G_inner Y_c = N/D (common s cancelled), delay."""
+        num, den = self.inner_tf()
+        N = self.p.display_gain * element.gain * np.polymul(np.polymul([1.0, 0.0], num), element.num)
+        D = np.polymul(den, element.den)
+        N, D = np.trim_zeros(N, "f"), np.trim_zeros(D, "f")
+        while abs(N[-1]) < 1e-15 and abs(D[-1]) < 1e-15:
+            N, D = N[:-1], D[:-1]
+        return N, D, self.p.tau_0_s + self.p.tau_1_s
+
+
+def _rhp_zeros(N: np.ndarray, D: np.ndarray, K: float, tau: float) -> int:
+    """Zeros of D(s) + K N(s) e^{-tau s} in Re s > 0 (argument principle along the imaginary axis:
+    Z = deg D / 2 - Delta arg f(j w)|_0^inf / pi, the tail beyond W taken from D's roots)."""
+    roots = np.roots(D)
+    W = max(1e3, 100 * np.max(np.abs(roots), initial=1.0))
+    while abs(K * np.polyval(N, 1j * W) / np.polyval(D, 1j * W)) > 1e-8:
+        W *= 4
+    w = np.concatenate([[0.0], np.logspace(-4, np.log10(W), 40000)])
+    s = 1j * w
+    f = np.polyval(D, s) + K * np.polyval(N, s) * np.exp(-tau * s)
+    phase = np.unwrap(np.angle(f))
+    tail = float(np.sum(np.pi / 2 - np.angle(1j * W - roots)))
+    return int(round((len(D) - 1) / 2 - (phase[-1] - phase[0] + tail) / np.pi))
+
+
+def critical_gains(N: np.ndarray, D: np.ndarray, tau: float) -> list[tuple[float, float]]:
+    """Intervals of K > 0 for which 1 + K N/D e^{-tau s} = 0 has no zero in Re s > 0.
+
+    Stability can only change where the Nyquist curve of N/D e^{-tau s} crosses the negative real
+    axis (K = -1 / crossing); each interval between those gains is tested once."""
+    w = np.logspace(-4, 4, 200000)
+    G = np.polyval(N, 1j * w) / np.polyval(D, 1j * w) * np.exp(-1j * w * tau)
+    im = G.imag
+    idx = np.where(np.sign(im[:-1]) != np.sign(im[1:]))[0]
+    gains = []
+    for i in idx:
+        t = im[i] / (im[i] - im[i + 1])
+        re = G[i].real + t * (G[i + 1].real - G[i].real)
+        if re < 0:
+            gains.append(-1.0 / re)
+    edges = sorted(set(gains))
+    bounds = [0.0, *edges, np.inf]
+    stable = []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        mid = (hi / 2 if lo == 0 else (2 * lo if hi == np.inf else np.sqrt(lo * hi)))
+        if _rhp_zeros(N, D, mid, tau) == 0:
+            if stable and stable[-1][1] == lo:
+                stable[-1] = (stable[-1][0], hi)
+            else:
+                stable.append((lo, hi))
+    return stable
+
+
+def rate_loop_critical_ratio(case: HessCase, model: StructuralModel | None = None) -> float | None:
+    """Critical K_edot / Table K_edot: the upper end of the stable interval nearest the Table gain
+    (None when the error-rate loop is stable for no gain)."""
+    model = model or StructuralModel(case.params)
+    N, D, tau = model.rate_loop_tf(case.element)
+    intervals = critical_gains(N, D, tau)
+    if not intervals:
+        return None
+    K = case.params.K_edot
+    best = min(intervals, key=lambda iv: 0 if iv[0] <= K <= iv[1] else min(abs(np.log(K / max(iv[0], 1e-300))), abs(np.log(K / iv[1]))))
+    return float(best[1] / K)
+
+
+def error_loop_tf(model: StructuralModel, element: ControlledElement) -> tuple[np.ndarray, np.ndarray]:
+    """Switch-0 loop without its delay: K_e Y_de G_inner Y_c = N/D."""
+    num, den = model.inner_tf()
+    N = model.p.K_e * model.p.display_gain * element.gain * np.polymul(num, element.num)
+    return np.trim_zeros(N, "f"), np.trim_zeros(np.polymul(den, element.den), "f")
+
+
+def auto_gain(element: ControlledElement, params: StructuralParameters) -> ControlledElement:
+    """The seed gives no controlled-element gains. For `gain = "auto"`: the gain that centres the
+    error (switch-0) loop in its stable range, sqrt(K_lo K_hi), or K_hi / 2 (6 dB gain margin) when
+    the range starts at zero."""
+    model = StructuralModel(params)
+    N, D = error_loop_tf(model, element)
+    intervals = critical_gains(N, D, params.tau_0_s)
+    if not intervals:
+        raise ConfigError(f"{element.name}: the error loop is unstable for every controlled-element gain")
+    lo, hi = intervals[-1] if np.isfinite(intervals[-1][1]) else intervals[0]
+    if not np.isfinite(hi):
+        raise ConfigError(f"{element.name}: the error loop is stable for all gains; give the gain explicitly")
+    best = float(np.sqrt(lo * hi) if lo > 0 else hi / 2)
+    return ControlledElement(element.name, best, element.num, element.den)
+
+
+def inner_state_space(model: StructuralModel):
+    """(A, B, C, D) of u_c -> u_delta for the time-domain realisation."""
+    num, den = model.inner_tf()
+    return signal.tf2ss(num, den)

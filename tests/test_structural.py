@@ -1,0 +1,129 @@
+"""Hess's structural model: elements, the stability-limit property, the switch, measurement."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from simpilot.analysis import describing_function
+from simpilot.comparisons.hess import WindowRecorder, experiment_task
+from simpilot.config import read_toml
+from simpilot.errors import ConfigError
+from simpilot.loop import Loop
+from simpilot.pilots.crossover import CrossoverAxis, CrossoverPilot
+from simpilot.pilots.structural import StructuralPilot
+from simpilot.pilots.structural_model import StructuralModel, rate_loop_critical_ratio, read_cases
+
+HESS = Path(__file__).resolve().parents[1] / "tasks" / "hess_table1.toml"
+
+
+@pytest.fixture(scope="module")
+def hess():
+    cases, exp = read_cases(HESS)
+    return {c.name: c for c in cases}, exp
+
+
+def test_elements_match_closed_forms(hess):
+    cases, _ = hess
+    c = cases["K/s^2"]
+    p = c.params
+    m = StructuralModel(p)
+    w = np.array([0.3, 2.0, 11.0])
+    s = 1j * w
+    a = 1 / p.T1_s
+    np.testing.assert_allclose(m.Y_pn(s), 100 / (s**2 + 2 * 0.707 * 10 * s + 100))
+    np.testing.assert_allclose(m.Y_f(s), s / (s + a))
+    np.testing.assert_allclose(m.Y_m(s), p.K2 * s / (s + a) ** 2)
+    inner = m.Y_pn(s) / (1 + m.Y_pn(s) * (m.Y_f(s) + m.Y_m(s)))
+    np.testing.assert_allclose(m.inner(s), inner, rtol=1e-12)
+    np.testing.assert_allclose(m.pilot(s, 0), p.K_e * np.exp(-0.14 * s) * inner, rtol=1e-12)
+    np.testing.assert_allclose(m.pilot(s, 1), p.K_edot * s * np.exp(-0.34 * s) * inner, rtol=1e-12)
+    # Eqs 6-7: log-magnitude and phase averages
+    y = m.averaged(w)
+    y0, y1 = m.pilot(s, 0), m.pilot(s, 1)
+    np.testing.assert_allclose(np.log(np.abs(y)), 0.8 * np.log(np.abs(y0)) + 0.2 * np.log(np.abs(y1)))
+
+
+def test_table_gains_sit_at_the_rate_loop_stability_limit(hess):
+    """K_edot as large as absolute stability of the switch-1 loop allows: under the reading used
+    the Table 1 value is within 15 % of the critical gain for every case with K = 1."""
+    cases, _ = hess
+    for name in ("K", "K/s", "K/s^2", "K/s peripheral"):
+        assert 0.9 < rate_loop_critical_ratio(cases[name]) < 1.15, name
+    assert rate_loop_critical_ratio(cases["K/s(s-1)"]) is None
+    # a rejected reading misses by a factor of ~2 or more
+    c = cases["K/s"]
+    assert rate_loop_critical_ratio(c, StructuralModel(c.params, "position")) < 0.6
+    at_unit_gain = dataclasses.replace(cases["K/s(s^2+1.414s+1)"], element=dataclasses.replace(
+        cases["K/s(s^2+1.414s+1)"].element, gain=1.0))
+    assert 0.9 < rate_loop_critical_ratio(at_unit_gain) < 1.15
+
+
+def _structural_run(case, exp, n, duration, **kw):
+    _, text = read_toml(HESS)
+    task = experiment_task(case, exp, HESS, text)
+    model = StructuralModel(case.params)
+    pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u", **kw)
+    loop = Loop(task, pilot)
+    res = loop.run(n_replicas=n, seed=2, duration_s=duration)
+    return pilot, res
+
+
+def test_switch_time_fraction(hess):
+    cases, exp = hess
+    pilot, res = _structural_run(cases["K/s^2"], exp, 40, 400.0, remnant=False)
+    fraction = pilot.time_in_1 / res.n_ticks
+    # 40 replicas x 400 s with ~2.75 s position-1 dwells: the mean fraction is P1 within 0.02
+    assert abs(fraction.mean() - 0.2) < 0.02
+    assert np.all((fraction > 0.05) & (fraction < 0.45))
+
+
+def test_fourier_describing_function_recovers_a_known_linear_pilot(hess):
+    """A gain and an exact 0.2 s delay on K/s in periodic steady state: U/E = K e^{-j w tau}."""
+    cases, exp = hess
+    _, text = read_toml(HESS)
+    task = experiment_task(cases["K/s"], exp, HESS, text)
+    task = dataclasses.replace(task, run_in_s=60.0)
+    pilot = CrossoverPilot([CrossoverAxis("error", "u", 2.0, 0.0, 0.0, 0.2)], ("error",), ("u",), task.dt_s)
+    start, n = 6000, 4096
+    rec = WindowRecorder(task, start, n)
+    Loop(task, pilot).run(n_replicas=2, seed=0, duration_s=(start + n) * task.dt_s, sinks=(rec,))
+    e, u = rec.data
+    Y = describing_function(u, e, task.sines.harmonics)
+    expected = np.broadcast_to(2.0 * np.exp(-1j * task.sines.omega_rad_s * 0.2), Y.shape)
+    np.testing.assert_allclose(Y, expected, rtol=1e-6)
+
+
+def test_switch_held_at_zero_matches_the_linear_model(hess):
+    """Without remnant and with the switch held at 0 the measured Y_p is the model's Y_p0 up to
+    the half-tick lag of the held display (a phase of omega dt / 2)."""
+    cases, exp = hess
+    case = cases["K/s"]
+    _, text = read_toml(HESS)
+    task = dataclasses.replace(experiment_task(case, exp, HESS, text), run_in_s=40.0)
+    model = StructuralModel(case.params)
+    pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u", remnant=False, switch="0")
+    start, n = 4000, 4096
+    rec = WindowRecorder(task, start, n)
+    Loop(task, pilot).run(n_replicas=1, seed=0, duration_s=(start + n) * task.dt_s, sinks=(rec,))
+    e, u = rec.data
+    w = task.sines.omega_rad_s
+    Y = describing_function(u, e, task.sines.harmonics)[0]
+    ratio = Y / (model.pilot(1j * w, 0) * np.exp(-1j * w * task.dt_s / 2))
+    assert np.max(np.abs(20 * np.log10(np.abs(ratio)))) < 0.2
+    assert np.max(np.abs(np.degrees(np.angle(ratio)))) < 1.0
+
+
+@pytest.mark.parametrize("old,new,match", [
+    ("P1 = 0.05\nT1_s = 5.0\n\n[[cases]]\nname = \"K/s\"", "P1 = 1.5\nT1_s = 5.0\n\n[[cases]]\nname = \"K/s\"", "P1"),
+    ("num = [1.0]\nden = [1.0]\n", "num = [1.0, 0.0]\nden = [1.0]\n", "improper"),
+    ("tau_0_s = 0.14", "tau_0_s = -0.14", "tau_0_s"),
+])
+def test_bad_parameter_files(tmp_path, old, new, match):
+    text = HESS.read_text()
+    assert text.count(old) == 1
+    bad = tmp_path / "hess.toml"
+    bad.write_text(text.replace(old, new))
+    with pytest.raises(ConfigError, match=match):
+        read_cases(bad)
