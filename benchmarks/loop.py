@@ -55,7 +55,7 @@ def main() -> None:
         for n in (1, 100, 1000):
             for log in (False, True):
                 reps = args.repeats if not log else 1
-                wall = best(lambda: batch_seconds(task, n, args.duration, log, folder), reps)
+                wall = best(lambda n=n, log=log: batch_seconds(task, n, args.duration, log, folder), reps)
                 plain = n * (single_log if log else single)
                 rate = n * args.duration / wall
                 print(f"{n:>9} {'yes' if log else 'no':>4} {wall:>8.3f} {rate:>13,.0f} {plain:>19.2f} {plain / wall:>14.1f}x")

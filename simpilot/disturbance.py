@@ -157,6 +157,11 @@ class FilteredNoise:
         self._noise = NoiseStream(rng, self.x.shape)
         return self.x
 
+    def close(self) -> None:
+        """Stop the noise worker (the loop calls this when a run ends)."""
+        if self._noise is not None:
+            self._noise.close()
+
     def step(self) -> np.ndarray:
         self.x = self.x @ self._PhiT + self._noise.next() @ self._LT
         return self.x

@@ -92,7 +92,7 @@ class RunResult:
 
 
 class Loop:
-    """The F-14-style plant (vehicle + separable disturbance filter) closed by a pilot."""
+    """A linear vehicle with a separable disturbance filter, closed by a pilot."""
 
     def __init__(self, task: Task, pilot: Pilot):
         self.task = task
@@ -178,6 +178,10 @@ class Loop:
         finally:
             if previous_handler is not None:
                 signal.signal(signal.SIGINT, previous_handler)
+            for block in (self.disturbance, self.pilot):  # stop blocks' noise workers
+                close = getattr(block, "close", None)
+                if close is not None:
+                    close()
         timing = Timing(self.dt, lateness[:k]) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
         return RunResult(status, k, n_replicas, self.dt, timing)

@@ -54,6 +54,3 @@ class NoiseStream:
 
     def close(self) -> None:
         self._stop.set()
-
-    def __del__(self) -> None:
-        self._stop.set()

@@ -88,6 +88,11 @@ class OcmPilot:
         self._ring = np.zeros((n_replicas, self.d * self.m))  # u_c of the last d ticks
         self._k = 0
 
+    def close(self) -> None:
+        """Stop the noise worker (the loop calls this when a run ends)."""
+        if self._noise is not None:
+            self._noise.close()
+
     def step(self, displays: np.ndarray) -> np.ndarray:
         k, d, m = self._k, self.d, self.m
         noise = self._noise.next() * self._noise_sd

@@ -51,6 +51,7 @@ class StructuralPilot:
         self._rem_phi = np.exp(-b * dt)
         self._rem_scale = p.rho / (element.gain**2 * p.display_gain**2) * b / 2 * (1 - self._rem_phi**2)
         self._remnant = remnant
+        self._noise = None
         self._alpha = dt / variance_time_constant_s  # 0 for an infinite time constant: fixed scaling
         self._var0 = initial_error_variance
         lo, hi = dwell_1_s
@@ -73,6 +74,7 @@ class StructuralPilot:
         return np.maximum(1, np.round(np.where(position == 1, d1, d0) / self.dt)).astype(int)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        self.close()
         rng_switch, rng_noise = rng.spawn(2)
         self._rng = rng_switch
         P1 = self.model.p.P1
@@ -91,6 +93,11 @@ class StructuralPilot:
         self._var = np.full(n_replicas, self._var0)
         self.time_in_1 = np.zeros(n_replicas)
         self._k = 0
+
+    def close(self) -> None:
+        """Stop the noise worker (the loop calls this when a run ends)."""
+        if self._noise is not None:
+            self._noise.close()
 
     def step(self, displays: np.ndarray) -> np.ndarray:
         p, k = self.model.p, self._k
