@@ -150,7 +150,7 @@ def test_cli_predict_montecarlo_compare(capsys, tmp_path, small):
     out = capsys.readouterr().out
     assert "error_deg" in out and "agrees" in out
     code = main(["predict", str(SMALL), "--variant", "nonsense"])
-    assert code == 2 and "variants" in capsys.readouterr().err
+    assert code == 2 and "unknown OCM variant 'nonsense'" in capsys.readouterr().err
 
 
 def test_parallel_chunks_are_reproducible(small):

@@ -115,7 +115,10 @@ def read_parameters(task: Task, variant: str | None = None) -> OcmParameters:
         disturbance_intensity=task.disturbance.intensity,
     )
     if variant is not None:
-        params = apply_variant(params, sec.section("variants").section(variant))
+        variants = sec.section("variants", default_empty=True)
+        if not variants.has(variant):
+            raise ConfigError(f"unknown OCM variant {variant!r}; known: {', '.join(variants.data) or 'none'}")
+        params = apply_variant(params, variants.section(variant))
     return params
 
 
