@@ -97,6 +97,14 @@ def design_sines(
     return SinesDesign(k, omega, np.sqrt(2.0 * power), edges, period_s)
 
 
+def state_amplitudes(filt: ShapingFilter, design: SinesDesign) -> np.ndarray:
+    """g_i = a_i H_x(j w_i) / (c H_x(j w_i)), shape (n_sines, n_states): the filter's steady-state
+    state amplitudes under the sines, so that x_d(t) = sum_i Im[g_i e^{j(w_i t + phi_i)}] and
+    c x_d(t) = sum_i a_i sin(w_i t + phi_i)."""
+    return np.array([a * filt.state_response(w) / (filt.c @ filt.state_response(w))
+                     for a, w in zip(design.amplitude, design.omega_rad_s)])
+
+
 class SumOfSines:
     """Disturbance states of the filter in periodic steady state under the sines:
 
@@ -108,11 +116,7 @@ class SumOfSines:
     def __init__(self, filt: ShapingFilter, design: SinesDesign, dt: float):
         self.design = design
         self.dt = dt
-        g = np.array(
-            [a * filt.state_response(w) / (filt.c @ filt.state_response(w))
-             for a, w in zip(design.amplitude, design.omega_rad_s)]
-        )  # (n_sines, n_d)
-        self._g = g
+        self._g = state_amplitudes(filt, design)
         self.n_states = filt.A.shape[0]
         self.phases = np.zeros((0, len(design.omega_rad_s)))
         self._k = 0

@@ -168,6 +168,14 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float, input_delay_s=0.0) -> DiscreteZ
     return DiscreteZOH(Phi, G_late, G_early, ticks)
 
 
+def whole_ticks(t_s: float, dt: float, what: str, minimum: int = 0) -> int:
+    """t_s as a whole number of ticks of dt (an exact delay buffer needs one), else ConfigError."""
+    n = t_s / dt
+    if abs(n - round(n)) > 1e-9 or round(n) < minimum:
+        raise ConfigError(f"{what} {t_s} s must be a whole number (>= {minimum}) of ticks of {dt} s")
+    return int(round(n))
+
+
 def noise_covariance(A: np.ndarray, E: np.ndarray, W: np.ndarray, dt: float) -> np.ndarray:
     """Q = int_0^dt e^{As} E W E' e^{A's} ds: covariance of the state increment over one step
     driven by continuous white noise of intensity W (Van Loan's method)."""

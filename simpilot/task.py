@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import Section, read_toml
-from .disturbance import FilteredNoise, ShapingFilter, SinesDesign, SumOfSines, design_sines
+from .disturbance import FilteredNoise, ShapingFilter, SinesDesign, SumOfSines, design_sines, state_amplitudes
 from .errors import ConfigError
 from .vehicles import Aircraft, load_aircraft
 
@@ -92,6 +92,10 @@ class Task:
     def sines(self) -> SinesDesign:
         s = self.disturbance
         return design_sines(self.shaping_filter, s.n_sines, s.period_s, s.band_power_fraction)
+
+    @cached_property
+    def sine_state_amplitudes(self) -> np.ndarray:
+        return state_amplitudes(self.shaping_filter, self.sines)
 
     def make_disturbance(self) -> SumOfSines | FilteredNoise:
         if self.disturbance.kind == "sum_of_sines":

@@ -58,7 +58,7 @@ def test_loop_reproduces_the_closed_loop_frequency_response(task):
     out = runner.run(long, "crossover", n_replicas=2, seed=4)
     pilot = make_pilot("crossover", task)
     cl = closed_loop(task, pilot)
-    g = task.make_disturbance()._g
+    g = task.sine_state_amplitudes
     for name in ("mu_error_deg", "lambda_deg", "delta_ep_in", "delta_ap_in"):
         ms = sum(abs(cl.response(name, w, gi, task.dt_s)) ** 2 / 2 for w, gi in zip(task.sines.omega_rad_s, g))
         np.testing.assert_allclose(out.scores[name], np.sqrt(ms), rtol=1e-5)

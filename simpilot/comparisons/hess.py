@@ -13,6 +13,7 @@ phase margin, effective delay, and model-minus-measured magnitude (dB), phase (d
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -176,10 +177,12 @@ def write_outputs(results: list[CaseResult], out: Path) -> list[Path]:
         ratio = r.ratios["rate/parallel"]
         fmt = lambda v: "none" if v is None else f"{v:.3f}"  # noqa: E731
         alts = ", ".join(f"{k}: {fmt(v)}" for k, v in r.ratios.items() if k != "rate/parallel")
+        time_in_1 = "-" if r.failure else f"{r.time_in_1.mean():.3f}"
+        head = (f"| {r.case.name} | {r.case.element.gain:.3g} | {r.case.params.P1:g} | {time_in_1} | {fmt(ratio)} | "
+                f"{alts} | {r.crossover_rad_s:.2f} | {r.phase_margin_deg:.1f} | {r.effective_delay_s:.3f} | "
+                f"{r.remnant_B:.3g}{'' if r.running_variance else ' (fixed)'} | {r.sigma_model:.3f} | ")
         if r.failure:
-            md.append(f"| {r.case.name} | {r.case.element.gain:.3g} | {r.case.params.P1:g} | - | {fmt(ratio)} | {alts} | "
-                      f"{r.crossover_rad_s:.2f} | {r.phase_margin_deg:.1f} | {r.effective_delay_s:.3f} | {r.remnant_B:.3g} | "
-                      f"{r.sigma_model:.3f} | real switch: {r.failure} | - | - | - |")
+            md.append(head + f"real switch: {r.failure} | - | - | - |")
             continue
         d_db = 20 * np.log10(np.abs(r.measured_df / r.model_df))
         d_ph = np.degrees(np.angle(r.measured_df / r.model_df))
@@ -187,10 +190,7 @@ def write_outputs(results: list[CaseResult], out: Path) -> list[Path]:
         db_m, db_h = _ci(d_db.mean(axis=1))
         ph_m, ph_h = _ci(d_ph.mean(axis=1))
         rm_m, rm_h = _ci(d_rem.mean(axis=1))
-        md.append(f"| {r.case.name} | {r.case.element.gain:.3g} | {r.case.params.P1:g} | {r.time_in_1.mean():.3f} | "
-                  f"{fmt(ratio)} | {alts} | {r.crossover_rad_s:.2f} | {r.phase_margin_deg:.1f} | {r.effective_delay_s:.3f} | "
-                  f"{r.remnant_B:.3g}{'' if r.running_variance else ' (fixed)'} | "
-                  f"{r.sigma_model:.3f} | {r.sigma_measured.mean():.3f} | {db_m:+.2f} [±{db_h:.2f}] | "
+        md.append(head + f"{r.sigma_measured.mean():.3f} | {db_m:+.2f} [±{db_h:.2f}] | "
                   f"{ph_m:+.1f} [±{ph_h:.1f}] | {rm_m:+.2f} [±{rm_h:.2f}] |")
         for i, w in enumerate(r.omega):
             m1, h1 = _ci(d_db[:, i])
@@ -208,9 +208,9 @@ def write_outputs(results: list[CaseResult], out: Path) -> list[Path]:
                                 ("switch 0", model.pilot(1j * wf, 0), ":"), ("switch 1", model.pilot(1j * wf, 1), "--")):
             ax[0].semilogx(wf, 20 * np.log10(np.abs(y)), style, label=label)
             ax[1].semilogx(wf, np.degrees(np.unwrap(np.angle(y))), style)
-        meas_db = 20 * np.log10(np.abs(r.measured_df))
-        # measured phase as the model's unwrapped phase plus the wrapped difference (runs unwrap alike)
-        meas_ph = np.degrees(np.unwrap(np.angle(r.model_df)))[None, :] + np.degrees(np.angle(r.measured_df / r.model_df))
+        # measured = model + difference, the phase difference wrapped (so runs unwrap alike)
+        meas_db = 20 * np.log10(np.abs(r.model_df))[None, :] + d_db
+        meas_ph = np.degrees(np.unwrap(np.angle(r.model_df)))[None, :] + d_ph
         ax[0].errorbar(r.omega, meas_db.mean(0), yerr=[_ci(c)[1] for c in meas_db.T], fmt="ko", ms=3, label="real switch (mean, 95% CI)")
         ax[1].errorbar(r.omega, meas_ph.mean(0), yerr=[_ci(c)[1] for c in meas_ph.T], fmt="ko", ms=3)
         rem_db = 10 * np.log10(r.measured_remnant)
@@ -226,7 +226,7 @@ def write_outputs(results: list[CaseResult], out: Path) -> list[Path]:
         for a in ax:
             a.grid(alpha=0.3, which="both")
         fig.tight_layout()
-        png = out / f"hess_{r.case.name.replace('/', '_').replace('^', '').replace(' ', '_').replace('(', '').replace(')', '').replace('+', 'p').replace('.', '')}.png"
+        png = out / f"hess_{re.sub(r'[^A-Za-z0-9]+', '_', r.case.name).strip('_')}.png"
         fig.savefig(png, dpi=100)
         plt.close(fig)
         written.append(png)

@@ -24,7 +24,7 @@ import scipy.linalg
 
 from ..errors import ConfigError
 from ..noise import NoiseStream
-from ..statespace import noise_covariance, zoh
+from ..statespace import noise_covariance, whole_ticks, zoh
 from ..task import Task
 from .ocm_solver import OcmSolution, read_parameters, solve
 
@@ -36,10 +36,7 @@ class OcmPilot:
         s = solution
         self.solution = s
         self.displays = tuple(d.name for d in s.params.displays)
-        ticks = s.params.delay_s / dt
-        if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
-            raise ConfigError(f"OCM delay {s.params.delay_s} s must be a whole number (>= 1) of ticks of {dt} s")
-        self.d = int(round(ticks))
+        self.d = whole_ticks(s.params.delay_s, dt, "OCM delay", minimum=1)
         self.dt = dt
         if tuple(s.params.controls) != tuple(controls):
             raise ConfigError("OCM controls must be the task's controls in the same order")
@@ -109,6 +106,15 @@ class OcmPilot:
         return out
 
 
+def _blocks(sizes: dict[str, int]) -> tuple[dict[str, slice], int]:
+    """Consecutive slices of the given sizes, and the total size."""
+    out, o = {}, 0
+    for key, size in sizes.items():
+        out[key] = slice(o, o + size)
+        o += size
+    return out, o
+
+
 def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], slice, slice]:
     """The simulated loop (vehicle ZOH, exact filtered-noise disturbance, this pilot) as one
     discrete linear system s[k+1] = M s[k] + N n[k], n ~ N(0, I); returns (M, N, H, xd, wd) with
@@ -125,18 +131,9 @@ def discrete_loop(task: Task, pilot: OcmPilot) -> tuple[np.ndarray, np.ndarray, 
     L_d = np.linalg.cholesky(noise_covariance(filt.A, filt.E, W, task.dt_s))
     disp = mdl.output_index(list(pilot.displays))
     nv, nd, n1, m, ny, d = len(iv), len(idist), pilot.n1, pilot.m, pilot.ny, pilot.d
-    sizes = {"xv": nv, "xd": nd, "p": n1, "u": m, "up": m, "seen": ny * d, "cmd": m * d}
-    offs, o = {}, 0
-    for key, size in sizes.items():
-        offs[key] = slice(o, o + size)
-        o += size
-    ns = o
-    noise_sizes = {"dist": nd, "vy": ny, "vu": m}
-    noff, o = {}, 0
-    for key, size in noise_sizes.items():
-        noff[key] = slice(o, o + size)
-        o += size
-    M, N = np.zeros((ns, ns)), np.zeros((ns, o))
+    offs, ns = _blocks({"xv": nv, "xd": nd, "p": n1, "u": m, "up": m, "seen": ny * d, "cmd": m * d})
+    noff, nn = _blocks({"dist": nd, "vy": ny, "vu": m})
+    M, N = np.zeros((ns, ns)), np.zeros((ns, nn))
     seen_last = slice(offs["seen"].start + ny * (d - 1), offs["seen"].stop)
     cmd_last = slice(offs["cmd"].start + m * (d - 1), offs["cmd"].stop)
     # u_c = -(Lp p + FIR over the command register); register block i holds u_c[k-1-i]
@@ -208,7 +205,7 @@ def discrete_rms(task: Task, pilot: OcmPilot) -> tuple[dict[str, float], float]:
     if sines:
         others = np.setdiff1d(np.arange(M.shape[0]), np.arange(M.shape[0])[xd])
         Moo, Mod = M[np.ix_(others, others)], M[others, xd]
-        for w, g in zip(task.sines.omega_rad_s, task.make_disturbance()._g):
+        for w, g in zip(task.sines.omega_rad_s, task.sine_state_amplitudes):
             z = np.exp(1j * w * task.dt_s)
             amp = np.linalg.solve(z * np.eye(len(others)) - Moo, Mod @ g)
             for name, row in H.items():

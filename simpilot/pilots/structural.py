@@ -18,15 +18,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..noise import NoiseStream
-from ..statespace import zoh
+from ..statespace import whole_ticks, zoh
 from .structural_model import ControlledElement, StructuralModel, inner_state_space
-
-
-def _ticks(t: float, dt: float, what: str) -> int:
-    n = t / dt
-    if abs(n - round(n)) > 1e-9:
-        raise ConfigError(f"{what} {t} s must be a whole number of ticks of {dt} s")
-    return int(round(n))
 
 
 class StructuralPilot:
@@ -40,8 +33,8 @@ class StructuralPilot:
         self.model, self.dt = model, dt
         self.displays = (display,)
         self.control = control
-        self._d1 = _ticks(p.tau_1_s, dt, "tau_1")
-        self._d0 = _ticks(p.tau_0_s, dt, "tau_0")
+        self._d1 = whole_ticks(p.tau_1_s, dt, "tau_1")
+        self._d0 = whole_ticks(p.tau_0_s, dt, "tau_0")
         A, B, C, D = inner_state_space(model)
         disc = zoh(A, B, dt)
         self._PhiT, self._GT, self._CT = disc.Phi.T.copy(), disc.G_late.T.copy(), C.T.copy()

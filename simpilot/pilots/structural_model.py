@@ -34,7 +34,7 @@ import numpy as np
 from scipy import signal
 
 from ..analysis import Margins, loop_margins
-from ..config import read_toml
+from ..config import check_number, read_toml
 from ..errors import ConfigError
 
 
@@ -94,8 +94,6 @@ def read_cases(path: str | Path) -> tuple[list[HessCase], dict]:
         num, den = c.data.get("num"), c.data.get("den")
         if not (isinstance(num, list) and isinstance(den, list) and num and den):
             raise ConfigError(f"{c.where}: 'num' and 'den' must be non-empty coefficient lists")
-        from ..config import check_number
-
         num = [check_number(v, f"{c.where}: num") for v in num]
         den = [check_number(v, f"{c.where}: den") for v in den]
         if len(np.trim_zeros(num, "f")) > len(np.trim_zeros(den, "f")):
@@ -249,15 +247,18 @@ class StructuralModel:
         tau_e = (np.pi / 2 - np.radians(mg.phase_margin_deg)) / mg.crossover_rad_s
         return mg, float(tau_e)
 
-    def rate_loop_tf(self, element: ControlledElement) -> tuple[np.ndarray, np.ndarray, float]:
-        """Switch-1 loop without its gain: s Y_de G_inner Y_c = N/D (common s cancelled), delay."""
+    def loop_tf(self, element: ControlledElement, position: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """The loop with the switch held, without its pilot gain (K_e or K_edot): N/D and its delay.
+        Position 0: Y_de G_inner Y_c, delay tau_0; position 1: s Y_de G_inner Y_c (common s
+        cancelled), delay tau_0 + tau_1."""
         num, den = self.inner_tf()
-        N = self.p.display_gain * element.gain * np.polymul(np.polymul([1.0, 0.0], num), element.num)
-        D = np.polymul(den, element.den)
-        N, D = np.trim_zeros(N, "f"), np.trim_zeros(D, "f")
+        if position == 1:
+            num = np.polymul([1.0, 0.0], num)
+        N = np.trim_zeros(self.p.display_gain * element.gain * np.polymul(num, element.num), "f")
+        D = np.trim_zeros(np.polymul(den, element.den), "f")
         while abs(N[-1]) < 1e-15 and abs(D[-1]) < 1e-15:
             N, D = N[:-1], D[:-1]
-        return N, D, self.p.tau_0_s + self.p.tau_1_s
+        return N, D, self.p.tau_0_s + (self.p.tau_1_s if position == 1 else 0.0)
 
 
 def _rhp_zeros(N: np.ndarray, D: np.ndarray, K: float, tau: float) -> int:
@@ -307,34 +308,31 @@ def rate_loop_critical_ratio(case: HessCase, model: StructuralModel | None = Non
     """Critical K_edot / Table K_edot: the upper end of the stable interval nearest the Table gain
     (None when the error-rate loop is stable for no gain)."""
     model = model or StructuralModel(case.params)
-    N, D, tau = model.rate_loop_tf(case.element)
-    intervals = critical_gains(N, D, tau)
+    intervals = critical_gains(*model.loop_tf(case.element, 1))
     if not intervals:
         return None
     K = case.params.K_edot
-    best = min(intervals, key=lambda iv: 0 if iv[0] <= K <= iv[1] else min(abs(np.log(K / max(iv[0], 1e-300))), abs(np.log(K / iv[1]))))
-    return float(best[1] / K)
 
+    def log_distance(iv: tuple[float, float]) -> float:
+        if iv[0] <= K <= iv[1]:
+            return 0.0
+        return min(abs(np.log(K / edge)) for edge in iv if 0 < edge < np.inf)
 
-def error_loop_tf(model: StructuralModel, element: ControlledElement) -> tuple[np.ndarray, np.ndarray]:
-    """Switch-0 loop without its delay: K_e Y_de G_inner Y_c = N/D."""
-    num, den = model.inner_tf()
-    N = model.p.K_e * model.p.display_gain * element.gain * np.polymul(num, element.num)
-    return np.trim_zeros(N, "f"), np.trim_zeros(np.polymul(den, element.den), "f")
+    return float(min(intervals, key=log_distance)[1] / K)
 
 
 def auto_gain(element: ControlledElement, params: StructuralParameters) -> ControlledElement:
     """The seed gives no controlled-element gains. For `gain = "auto"`: the gain that centres the
     error (switch-0) loop in its stable range, sqrt(K_lo K_hi), or K_hi / 2 (6 dB gain margin) when
     the range starts at zero."""
-    model = StructuralModel(params)
-    N, D = error_loop_tf(model, element)
-    intervals = critical_gains(N, D, params.tau_0_s)
+    N, D, tau = StructuralModel(params).loop_tf(element, 0)
+    intervals = critical_gains(params.K_e * N, D, tau)  # intervals of the gain multiplier
     if not intervals:
         raise ConfigError(f"{element.name}: the error loop is unstable for every controlled-element gain")
-    lo, hi = intervals[-1] if np.isfinite(intervals[-1][1]) else intervals[0]
-    if not np.isfinite(hi):
+    finite = [iv for iv in intervals if np.isfinite(iv[1])]
+    if not finite:
         raise ConfigError(f"{element.name}: the error loop is stable for all gains; give the gain explicitly")
+    lo, hi = finite[-1]
     best = float(np.sqrt(lo * hi) if lo > 0 else hi / 2)
     return ControlledElement(element.name, best, element.num, element.den)
 
