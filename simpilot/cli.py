@@ -16,7 +16,7 @@ from .config import read_toml
 from .disturbance import crest_factor
 from .errors import SimpilotError
 from .montecarlo import montecarlo
-from .pilots import PILOTS
+from .pilots import PILOTS, make_pilot
 from .pilots.ocm_solver import read_parameters, solve
 from .runner import run
 from .task import DISTURBANCE_KINDS, Task, load_task
@@ -46,7 +46,8 @@ def _parser() -> argparse.ArgumentParser:
 
     mc = sub.add_parser("montecarlo", help="replicas against the pilot model's steady-state predictions")
     mc.add_argument("task", type=Path)
-    mc.add_argument("--pilot", default="ocm", choices=sorted(PILOTS))
+    mc.add_argument("--pilot", action="append", choices=sorted(PILOTS),
+                    help="pilot model (default ocm); repeat to run several and print their scores side by side")
     mc.add_argument("--replicas", type=int, default=200)
     mc.add_argument("--seed", type=int, default=0)
     mc.add_argument("--run-in", type=float, default=None,
@@ -63,8 +64,11 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--task", type=Path, default=None, help="task file (default tasks/f14_tracking.toml)")
     cp.add_argument("--out", type=Path, default=None, help="output folder (default logs/compare/NAME)")
 
-    pr = sub.add_parser("predict", help="the OCM's steady-state predictions for a task")
+    pr = sub.add_parser("predict", help="a pilot model's steady-state predictions for a task (OCM or structural)")
     pr.add_argument("task", type=Path)
+    pr.add_argument("--pilot", choices=("ocm", "structural"), default="ocm",
+                    help="ocm (default): covariance solution; structural: designed parameters and the "
+                         "switch-averaged prediction")
     pr.add_argument("--variant", default=None, help="a [pilots.ocm.variants.NAME] of the task")
     pr.add_argument("--all", action="store_true", help="every output, state and control, not just the scores")
     return p
@@ -157,28 +161,40 @@ def _pct(x: float | None) -> str:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     task = load_task(args.task, args.disturbance)
-    rep = montecarlo(task, args.pilot, args.replicas, args.seed, args.run_in, args.window, args.chunks)
-    decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
-    print(f"{task.name}\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
-          f"seed {args.seed}, {rep.chunks} parallel chunk(s)")
-    print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
-    print("  MC = sqrt(mean window mean square) [95% CI]; continuous = the model's prediction "
-          "(OCM: for its own filtered-noise reticle); discrete = exact statistics of the simulated loop "
-          "with this disturbance")
-    print(f"  {'score':<14} {'continuous':>10} {'discrete':>10} {'Monte Carlo':>10} {'95% CI':>21} "
-          f"{'MC/cont':>8} {'MC/disc':>8}  agrees (<= {100 * args.tolerance:g}% or in CI)")
-    for c in rep.checks:
-        cont = "" if c.continuous is None else f"{c.continuous:.4g}"
-        disc = "" if c.discrete is None else f"{c.discrete:.4g}"
-        agree = c.agrees(c.continuous, args.tolerance)
-        verdict = "" if agree is None else ("yes" if agree else "NO")
-        print(f"  {c.name:<14} {cont:>10} {disc:>10} {c.mc:>10.4g} {f'[{c.mc_low:.4g}, {c.mc_high:.4g}]':>21} "
-              f"{_pct(c.difference(c.continuous)):>8} {_pct(c.difference(c.discrete)):>8}  {verdict}")
+    reports = []
+    print(f"{task.name}")
+    print("  MC = sqrt(mean window mean square) [95% CI]; continuous = the model's prediction (OCM: its "
+          "covariance solution, for its own filtered-noise reticle; structural: Hess's switch-averaged "
+          "frequency-domain approximation); discrete = exact statistics of the simulated loop with this disturbance")
+    for name in args.pilot or ["ocm"]:
+        rep = montecarlo(task, name, args.replicas, args.seed, args.run_in, args.window, args.chunks)
+        reports.append(rep)
+        decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
+        print(f"\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
+              f"seed {args.seed}, {rep.chunks} parallel chunk(s)")
+        print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
+        print(f"  {'score':<14} {'continuous':>10} {'discrete':>10} {'Monte Carlo':>10} {'95% CI':>21} "
+              f"{'MC/cont':>8} {'MC/disc':>8}  agrees (<= {100 * args.tolerance:g}% or in CI)")
+        for c in rep.checks:
+            cont = "" if c.continuous is None else f"{c.continuous:.4g}"
+            disc = "" if c.discrete is None else f"{c.discrete:.4g}"
+            agree = c.agrees(c.continuous, args.tolerance)
+            verdict = "" if agree is None else ("yes" if agree else "NO")
+            print(f"  {c.name:<14} {cont:>10} {disc:>10} {c.mc:>10.4g} {f'[{c.mc_low:.4g}, {c.mc_high:.4g}]':>21} "
+                  f"{_pct(c.difference(c.continuous)):>8} {_pct(c.difference(c.discrete)):>8}  {verdict}")
+    if len(reports) > 1:
+        print("\n  side by side, Monte Carlo [95% CI]:")
+        print(f"  {'score':<14} " + " ".join(f"{r.pilot:>28}" for r in reports))
+        for i, c in enumerate(reports[0].checks):
+            cells = [f"{r.checks[i].mc:.4g} [{r.checks[i].mc_low:.4g}, {r.checks[i].mc_high:.4g}]" for r in reports]
+            print(f"  {c.name:<14} " + " ".join(f"{x:>28}" for x in cells))
     return 0
 
 
 def cmd_predict(args: argparse.Namespace) -> int:
     task = load_task(args.task)
+    if args.pilot == "structural":
+        return _predict_structural(task)
     params = read_parameters(task, args.variant)
     t0 = time.perf_counter()
     sol = solve(task.aircraft.model, params)
@@ -211,6 +227,32 @@ def cmd_predict(args: argparse.Namespace) -> int:
         print("  every output, state and control:")
         for name, value in rms.items():
             print(f"    {name:<22} {value:.4g} {units.get(name, '')}")
+    return 0
+
+
+def _predict_structural(task: Task) -> int:
+    t0 = time.perf_counter()
+    pilot = make_pilot("structural", task)
+    wall = time.perf_counter() - t0
+    pred = pilot.prediction
+    print(f"{task.name}\n  Hess structural pilot, parameters by the automatic rule (designed in {wall:.2f} s):")
+    for i, d in enumerate(pilot.designs):
+        p = d.params
+        print(f"    {d.plant}: Table row {d.row!r} (k = {p.k}), sign {d.sign:+d}, T1 {p.T1_s:g} s, K2 {p.K2:g}, P1 {p.P1:g}")
+        print(f"      K_e {p.K_e:.4g} (stable {d.K_e_range[0]:.4g}..{d.K_e_range[1]:.4g}), K_edot {p.K_edot:.4g} "
+              f"(stable {d.K_edot_range[0]:.4g}..{d.K_edot_range[1]:.4g}), equivalent gain K_p {d.equivalent_gain:.4g}")
+        print(f"      averaged loop: crossover {d.crossover_rad_s:.3g} rad/s, phase margin {d.phase_margin_deg:.1f} deg, "
+              f"plant slope there {d.slope:.2f}")
+        print(f"      remnant: B_ii {pred.B[i, i]:.3g}, scaled by "
+              + (f"the running error variance (closure {pred.error_variance[i]:.4g})" if pred.running[i]
+                 else f"the remnant-free error variance {pred.A[i]:.4g} (no closure)"))
+    rates = ", ".join(f"{pos}: {r:.3g}" for pos, r in pilot.growth_rates.items())
+    print(f"  frozen-switch loop growth rates (1/s, modes faster than the rule's slowest): {rates}")
+    print(f"  switch-averaged prediction (disturbance {task.disturbance.kind}), standard deviations:")
+    units = dict(zip(task.signal_names, task.signal_units))
+    for sc in task.scores:
+        value = float(np.sqrt(sum(pred.variance[s] for s in sc.signals)))
+        print(f"    sigma {sc.name:<16} {value:.4g} {units[sc.signals[0]]}")
     return 0
 
 

@@ -19,6 +19,7 @@ from .analysis import mean_ci
 from .errors import SimulationError
 from .pilots import make_pilot
 from .pilots.ocm import OcmPilot, discrete_rms
+from .pilots.structural import StructuralAxesPilot
 from .runner import run_scores
 from .task import Task
 
@@ -57,17 +58,22 @@ class MonteCarloReport:
     chunks: int
 
 
-def predictions(task: Task, pilot) -> tuple[dict[str, float], dict[str, float], float] | None:
-    """(continuous, discrete-loop, slowest decay 1/s) RMS predictions for pilots that have them."""
-    if not isinstance(pilot, OcmPilot):
-        return None
-    cont = pilot.solution.output_rms()
-    disc, decay = discrete_rms(task, pilot)
+def predictions(task: Task, pilot) -> tuple[dict[str, float], dict[str, float] | None, float] | None:
+    """(continuous, discrete-loop or None, slowest decay 1/s) RMS predictions for pilots that have them:
+    the OCM's covariance solution and its exact discrete loop; the structural pilot's switch-averaged
+    frequency-domain statistics (Hess's approximation; a real switch has no exact discrete statistics)
+    and the decay of its error-tracking loop."""
+    def with_scores(var):
+        return {sc.name: float(np.sqrt(sum(var[s] for s in sc.signals))) for sc in task.scores}
 
-    def with_scores(rms):
-        return {sc.name: float(np.sqrt(sum(rms[s] ** 2 for s in sc.signals))) for sc in task.scores}
-
-    return with_scores(cont), with_scores(disc), decay
+    if isinstance(pilot, OcmPilot):
+        disc, decay = discrete_rms(task, pilot)
+        return (with_scores({k: v**2 for k, v in pilot.solution.output_rms().items()}),
+                with_scores({k: v**2 for k, v in disc.items()}), decay)
+    if isinstance(pilot, StructuralAxesPilot):
+        decay = -pilot.growth_rates[(0,) * len(pilot.axes)]
+        return with_scores(pilot.prediction.variance), None, decay
+    return None
 
 
 def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
@@ -94,7 +100,7 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
         checks.append(ScoreCheck(
             name,
             None if pred is None else pred[0][name],
-            None if pred is None else pred[1][name],
+            None if pred is None or pred[1] is None else pred[1][name],
             float(np.sqrt(est.mean)), float(np.sqrt(max(lo, 0.0))), float(np.sqrt(hi)),
         ))
     return MonteCarloReport(pilot_name, n_replicas, task.disturbance.kind, run_in_s, window, decay,

@@ -68,6 +68,8 @@ def run_metadata(task: Task, loop: Loop, pilot: str, seed: int, n_replicas: int,
         "signal_units": json.dumps(dict(zip(task.signal_names, task.signal_units))),
         "versions": json.dumps(versions(), sort_keys=True),
     }
+    if hasattr(loop.pilot, "parameters"):  # parameters the pilot derived rather than read from the task
+        meta["pilot_parameters"] = json.dumps(loop.pilot.parameters(), sort_keys=True)
     if isinstance(loop.disturbance, SumOfSines):
         s = task.sines
         meta["sines"] = json.dumps({

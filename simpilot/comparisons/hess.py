@@ -26,6 +26,7 @@ from ..config import Section, read_toml
 from ..errors import SimulationError
 from ..loop import Loop
 from ..pilots.structural import StructuralPilot
+from ..pilots.structural_design import averaged_prediction
 from ..pilots.structural_model import (TOPOLOGIES, Y_M_FORMS, HessCase, StructuralModel, rate_loop_critical_ratio,
                                        read_cases)
 from ..statespace import Signal, StateSpace
@@ -107,9 +108,9 @@ def run_case(case: HessCase, exp: dict, path: Path, text: str, seed: int) -> Cas
     task = experiment_task(case, exp, path, text)
     model = StructuralModel(case.params)
     s = task.sines
-    A, B = model.error_variance_terms(case.element, s.omega_rad_s, s.amplitude)
-    running = B < 1  # else the running-variance scaling has no fixed point: hold it at A
-    sigma2 = A / (1 - B) if running else A
+    pred = averaged_prediction(task, [StructuralPilot(model, case.element, task.dt_s, "error", "u")])
+    # B >= 1: the running-variance scaling has no fixed point, so it is held at the remnant-free A
+    A, B, running, sigma2 = pred.A[0], pred.B[0, 0], bool(pred.running[0]), pred.error_variance[0]
     pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u",
                             dwell_1_s=tuple(exp["dwell_1_s"]), dwell_0_min_s=float(exp["dwell_0_min_s"]),
                             variance_time_constant_s=float(exp["remnant_variance_time_constant_s"]) if running else np.inf,

@@ -7,11 +7,13 @@ from ..task import Task
 from .crossover import CrossoverPilot
 from .null import NullPilot
 from .ocm import OcmPilot
+from .structural_design import structural_pilot
 
 PILOTS = {
     "none": NullPilot.from_task,
     "crossover": CrossoverPilot.from_task,
     "ocm": OcmPilot.from_task,
+    "structural": structural_pilot,
 }
 
 

@@ -14,11 +14,13 @@ Per tick k, per replica:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..errors import ConfigError
 from ..noise import NoiseStream
-from ..statespace import whole_ticks, zoh
+from ..statespace import DiscreteSystem, whole_ticks, zoh
 from .structural_model import ControlledElement, StructuralModel, inner_state_space
 
 
@@ -30,7 +32,7 @@ class StructuralPilot:
                  variance_time_constant_s: float = 10.0, initial_error_variance: float = 1.0,
                  remnant: bool = True, switch: str = "random"):
         p = model.p
-        self.model, self.dt = model, dt
+        self.model, self.element, self.dt = model, element, dt
         self.displays = (display,)
         self.control = control
         self._d1 = whole_ticks(p.tau_1_s, dt, "tau_1")
@@ -45,8 +47,9 @@ class StructuralPilot:
         self._rem_scale = p.rho / (element.gain**2 * p.display_gain**2) * b / 2 * (1 - self._rem_phi**2)
         self._remnant = remnant
         self._noise = None
+        self.variance_time_constant_s = variance_time_constant_s
+        self.initial_error_variance = initial_error_variance
         self._alpha = dt / variance_time_constant_s  # 0 for an infinite time constant: fixed scaling
-        self._var0 = initial_error_variance
         lo, hi = dwell_1_s
         if not 0 < lo <= hi:
             raise ConfigError(f"dwell_1_s must satisfy 0 < min <= max, got {dwell_1_s}")
@@ -58,6 +61,19 @@ class StructuralPilot:
         if switch not in ("random", "0", "1"):
             raise ConfigError(f"switch must be 'random', '0' or '1', got {switch!r}")
         self._switch_mode = switch
+
+    def discrete_system(self, position: int) -> DiscreteSystem:
+        """The exact map display[k] -> u[k] that `step` runs with the switch held in `position`
+        and no remnant."""
+        p, dt = self.model.p, self.dt
+        inner = DiscreteSystem(self._PhiT.T, self._GT.T, self._CT.T, np.zeros((1, 1)))
+        if position == 0:
+            path = DiscreteSystem.gain(p.display_gain * p.K_e)
+        else:
+            difference = DiscreteSystem(np.zeros((1, 1)), np.ones((1, 1)), np.array([[-1 / dt]]), np.array([[1 / dt]]))
+            path = DiscreteSystem.gain(p.display_gain).then(difference).then(DiscreteSystem.delay(self._d1)) \
+                .then(DiscreteSystem.gain(p.K_edot))
+        return path.then(DiscreteSystem.delay(self._d0)).then(inner)
 
     def _draw_dwell(self, position: np.ndarray) -> np.ndarray:
         lo, hi = self._dwell1
@@ -83,7 +99,7 @@ class StructuralPilot:
         self._rates = np.zeros((self._d1 + 1, n_replicas))
         self._switched = np.zeros((self._d0 + 1, n_replicas))
         self._rem = np.zeros(n_replicas)
-        self._var = np.full(n_replicas, self._var0)
+        self._var = np.full(n_replicas, self.initial_error_variance)
         self.time_in_1 = np.zeros(n_replicas)
         self._k = 0
 
@@ -119,3 +135,57 @@ class StructuralPilot:
             out = out[:, 0]
         self._k += 1
         return out[:, None]
+
+
+class StructuralAxesPilot:
+    """Independent single-axis structural pilots, one per display/control pair, in one block."""
+
+    name = "structural"
+
+    def __init__(self, axes: list[StructuralPilot], displays: tuple[str, ...], controls: tuple[str, ...]):
+        self.axes = axes
+        self.displays = tuple(dict.fromkeys(a.displays[0] for a in axes))
+        self._in = [self.displays.index(a.displays[0]) for a in axes]
+        self._out = [controls.index(a.control) for a in axes]
+        self.n_controls = len(controls)
+        # filled in by `structural_design.structural_pilot`: per-axis designs, the switch-averaged
+        # prediction and the growth rate of the loop for each combination of held switch positions
+        self.designs: list = []
+        self.prediction = None
+        self.growth_rates: dict[tuple[int, ...], float] = {}
+
+    def parameters(self) -> dict:
+        """Per axis: the parameters flown and how the remnant is scaled (recorded in run logs)."""
+        out = {}
+        for a in self.axes:
+            fixed = not np.isfinite(a.variance_time_constant_s)
+            out[f"{a.displays[0]}->{a.control}"] = dict(
+                dataclasses.asdict(a.model.p), remnant_gain_K=a.element.gain, remnant_variance_initial=a.initial_error_variance,
+                remnant_variance="fixed" if fixed else f"running, time constant {a.variance_time_constant_s:g} s")
+        return out
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        for axis, r in zip(self.axes, rng.spawn(len(self.axes))):
+            axis.reset(r, n_replicas)
+        self._u = np.zeros((n_replicas, self.n_controls))
+
+    def close(self) -> None:
+        for axis in self.axes:
+            axis.close()
+
+    def step(self, displays: np.ndarray) -> np.ndarray:
+        for axis, i, j in zip(self.axes, self._in, self._out):
+            self._u[:, j] = axis.step(displays[:, [i]])[:, 0]
+        return self._u
+
+    def discrete_system(self, positions: tuple[int, ...]) -> DiscreteSystem:
+        """Displays -> controls (task order) with each axis's switch held."""
+        sys = None
+        for axis, pos in zip(self.axes, positions):
+            s = axis.discrete_system(pos)
+            sys = s if sys is None else sys.beside(s)
+        D_in = np.zeros((len(self.axes), len(self.displays)))
+        D_in[np.arange(len(self.axes)), self._in] = 1.0
+        D_out = np.zeros((self.n_controls, len(self.axes)))
+        D_out[self._out, np.arange(len(self.axes))] = 1.0
+        return DiscreteSystem.gain(D_in).then(sys).then(DiscreteSystem.gain(D_out))

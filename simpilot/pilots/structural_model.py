@@ -221,23 +221,6 @@ class StructuralModel:
         yp = self.averaged(omega)
         return avg * np.abs(1 + yp * yc) ** 2 / np.abs(yp) ** 2
 
-    def error_variance_terms(self, element: ControlledElement, sines_omega: np.ndarray,
-                             sines_amp: np.ndarray) -> tuple[float, float]:
-        """(A, B) of sigma_ed^2 = A + B sigma_ed^2 in the switch-averaged loop S = 1/(1 + Y_p Y_c):
-        A from the sines, B sigma_ed^2 the error due to the output remnant that sigma_ed^2 scales.
-        B >= 1 (Y_c = K: the remnant passes straight to the error) leaves no finite closure: the
-        seed normalises remnant spectra by sigma_ed^2 and never closes it."""
-        yc = element(1j * sines_omega)
-        A = float(np.sum(sines_amp**2 / 2 * np.abs(1 / (1 + self.averaged(sines_omega) * yc)) ** 2))
-
-        # (1/pi) int_0^inf |Y_c S|^2 Phi_nn_u / sigma^2 dw on a log grid (trapezoid in ln w); the
-        # remnant shape falls as w^-2 beyond 1/T_3, so 1e4 rad/s bounds the tail
-        w = np.logspace(-4, 4, 40001)
-        S = 1 / (1 + self.averaged(w) * element(1j * w))
-        g = np.abs(element(1j * w) * S) ** 2 * self.output_remnant(w, element, 1.0)
-        B = float(np.trapezoid(g * w, np.log(w)) / np.pi)
-        return A, B
-
     # --- loop properties -----------------------------------------------------------------------
     def margins(self, element: ControlledElement) -> tuple[Margins, float]:
         """Crossover (first 0 dB crossing) and phase margin of the averaged open loop Y_p Y_c, and

@@ -1,0 +1,205 @@
+"""The structural pilot on an arbitrary plant: the parameter rule, the averaged-loop prediction,
+and the two-axis F-14 pilot."""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from simpilot.analysis import ScoreAccumulator, mean_ci
+from simpilot.errors import ConfigError
+from simpilot.loop import Loop
+from simpilot.pilots import make_pilot
+from simpilot.pilots.structural import StructuralAxesPilot, StructuralPilot
+from simpilot.pilots.structural_design import (DesignRule, averaged_prediction, design_axis, element_plant,
+                                               stable_gain_ranges)
+from simpilot.pilots.structural_model import StructuralModel, critical_gains, read_cases
+from simpilot.task import load_task
+
+from .conftest import TASK, write_variant
+
+ROOT = Path(__file__).resolve().parents[1]
+HESS = ROOT / "tasks" / "hess_table1.toml"
+SMALL = ROOT / "tests" / "data" / "integrator_task.toml"
+DT = 0.01
+
+
+@pytest.fixture(scope="module")
+def rows():
+    cases, _ = read_cases(HESS)
+    by_name = {c.name: c for c in cases}
+    return {by_name[n].params.k: by_name[n] for n in ("K", "K/s", "K/s^2", "K/s(s^2+1.414s+1)")}, by_name
+
+
+def test_discrete_system_is_the_map_step_runs(rows):
+    """The frozen-switch linear map equals the time-domain pilot tick for tick (switch held, no remnant)."""
+    case = rows[0][1]
+    e = np.random.default_rng(1).standard_normal(400)
+    e[0] = 0.0  # the realisation's first rate sample is 0, the difference operator's is e[0] / dt
+    for position in (0, 1):
+        pilot = StructuralPilot(StructuralModel(case.params), case.element, DT, "e", "u", remnant=False,
+                                switch=str(position))
+        pilot.reset(np.random.default_rng(0), 1)
+        u = np.array([pilot.step(np.array([[x]]))[0, 0] for x in e])
+        d = pilot.discrete_system(position)
+        _, y, _ = signal.dlsim((d.Phi, d.G, d.C, d.D, DT), e)
+        np.testing.assert_allclose(u, y[:, 0], atol=1e-12 * np.max(np.abs(u)))
+
+
+@pytest.mark.parametrize("name", ["K", "K/s", "K/s^2"])
+def test_discrete_stability_limits_match_the_continuous_nyquist_test(rows, name):
+    """Two independent stability tests agree: the discrete loop's eigenvalues (the realisation at
+    100 Hz) and the exact-delay Nyquist count of the continuous loop with the sampled loop's extra
+    lag: half a tick for each zero-order-held block with dynamics (the pilot's inner loop, and the
+    element unless it is a pure gain) and, in switch position 1, for the backward-difference rate."""
+    case = rows[1][name]
+    model = StructuralModel(case.params)
+    for position, gain in ((0, case.params.K_e), (1, case.params.K_edot)):
+        unit = dataclasses.replace(case.params, K_e=1.0, K_edot=1.0)
+        d = StructuralPilot(StructuralModel(unit), case.element, DT, "e", "u", remnant=False).discrete_system(position)
+        discrete = stable_gain_ranges(element_plant(case.element, DT), d, DT, DesignRule())[-1][1]
+        N, D, tau = model.loop_tf(case.element, position)
+        held = 1 + (len(case.element.den) > 1) + position
+        continuous = critical_gains(N, D, tau + held * DT / 2)[-1][1]
+        assert discrete == pytest.approx(continuous, rel=5e-3), (position, gain)
+
+
+@pytest.mark.parametrize("name", ["K", "K/s", "K/s^2", "K/s(s^2+1.414s+1)"])
+def test_rule_gives_the_table_rows_back_on_their_own_elements(rows, name):
+    by_k, by_name = rows
+    case = by_name[name]
+    d = design_axis(element_plant(case.element, DT), by_k, DT)
+    assert (d.row, d.params.k, d.sign) == (name, case.params.k, 1)
+    assert d.params.T1_s == case.params.T1_s and d.params.P1 == case.params.P1 and d.params.K2 == case.params.K2
+    assert d.params.K_e == pytest.approx(case.params.K_e, rel=1e-6)
+    assert d.params.K_edot == pytest.approx(0.95 * d.K_edot_range[1], rel=1e-9)
+    if np.count_nonzero(case.element.den) == 1:  # a pure K/s^k: its gain at any frequency
+        assert d.equivalent_gain == pytest.approx(case.element.gain, rel=1e-3)
+
+
+def test_gains_scale_inversely_with_the_plant_gain(rows):
+    by_k, by_name = rows
+    el = by_name["K/s"].element
+    d1 = design_axis(element_plant(el, DT), by_k, DT)
+    d4 = design_axis(element_plant(dataclasses.replace(el, gain=4.0), DT), by_k, DT)
+    assert d4.params.K_e == pytest.approx(d1.params.K_e / 4, rel=2e-3)
+    assert d4.params.K_edot == pytest.approx(d1.params.K_edot / 4, rel=2e-3)
+    assert d4.equivalent_gain == pytest.approx(4.0, rel=1e-3)
+
+
+def test_a_plant_no_row_can_fly_is_refused(rows):
+    with pytest.raises(ConfigError, match="no structural-model design"):
+        design_axis(element_plant(rows[1]["K/s(s-1)"].element, DT), rows[0], DT)
+
+
+def _frozen(pilot: StructuralAxesPilot, dt: float, remnant: bool, prediction=None) -> list[StructuralPilot]:
+    """The same axes with the switch held at 0 and P1 = 0, so the averaged model is exact."""
+    out = []
+    for i, a in enumerate(pilot.axes):
+        running = prediction is None or prediction.running[i]
+        out.append(StructuralPilot(StructuralModel(dataclasses.replace(a.model.p, P1=0.0)), a.element, dt,
+                                   a.displays[0], a.control, remnant=remnant, switch="0",
+                                   variance_time_constant_s=10.0 if running else np.inf,
+                                   initial_error_variance=1.0 if prediction is None else prediction.error_variance[i]))
+    return out
+
+
+def _held_switch_run(task, remnant: bool, n_replicas: int):
+    """(Monte Carlo mean-square error estimate, averaged prediction) with the switch held at 0."""
+    pilot = make_pilot("structural", task)
+    pred = averaged_prediction(task, _frozen(pilot, task.dt_s, False))
+    loop_pilot = StructuralAxesPilot(_frozen(pilot, task.dt_s, remnant, pred), task.displays, task.controls)
+    acc = ScoreAccumulator(task, int(round(task.run_in_s / task.dt_s)))
+    Loop(task, loop_pilot).run(n_replicas=n_replicas, seed=3, duration_s=task.run_in_s + task.measurement_s, sinks=(acc,))
+    return mean_ci(acc.results(task)["error_deg"] ** 2), pred
+
+
+def test_averaged_prediction_is_the_held_switch_loop_as_dt_goes_to_zero():
+    """P1 = 0: the averaged loop is the linear loop. Under sines the window variance is the same for
+    every phase draw, so the comparison is exact: the gap is the sampled loop's lag and halves with dt."""
+    gaps = []
+    for dt in (0.01, 0.005):
+        task = dataclasses.replace(load_task(SMALL, "sum_of_sines"), dt_s=dt, run_in_s=80.0)
+        est, pred = _held_switch_run(task, remnant=False, n_replicas=2)
+        assert est.half_width < 1e-6 * est.mean
+        gaps.append(est.mean / pred.A[0] - 1)
+    assert 0 < gaps[1] < gaps[0] < 0.1
+    assert gaps[0] / gaps[1] == pytest.approx(2.0, rel=0.15)
+
+
+def test_remnant_closure_against_monte_carlo():
+    """With the remnant following the running error variance, the error variance approaches the
+    closure sigma^2 = A / (1 - B) (0 < B < 1 for K/s); at dt = 2.5 ms the sampled loop's own lag
+    leaves a few per cent."""
+    task = dataclasses.replace(load_task(SMALL), dt_s=0.0025, run_in_s=20.0)
+    est, pred = _held_switch_run(task, remnant=True, n_replicas=128)
+    assert pred.running.all() and 0.1 < pred.B[0, 0] < 1
+    target = pred.variance["error_deg"]
+    lo, hi = est.interval()
+    assert lo <= target * 1.06 and target <= hi, (est, target)
+
+
+@pytest.fixture(scope="module")
+def f14_pilot(task):
+    return make_pilot("structural", task)
+
+
+def test_f14_designs(f14_pilot):
+    el, az = f14_pilot.designs
+    assert (el.row, el.params.k) == ("K/s", 1) and el.crossover_rad_s > 2.0
+    assert az.params.k in (2, 3) and az.crossover_rad_s >= 0.5
+    for d in (el, az):
+        lo, hi = d.K_e_range
+        assert lo < abs(d.params.K_e) < hi
+        assert abs(d.params.K_edot) < d.K_edot_range[1]
+    assert f14_pilot.growth_rates[(0, 0)] < 0
+    # elevation's remnant closes; the azimuth loop is so sensitive to stick noise that its remnant
+    # alone would carry more than its error variance (B_ii >= 1): it is scaled by the remnant-free A
+    pred = f14_pilot.prediction
+    assert pred.running.tolist() == [True, False] and pred.B[1, 1] > 1
+
+
+def test_f14_flies_with_the_structural_pilot(task, f14_pilot):
+    pilot = f14_pilot
+    acc = ScoreAccumulator(task, 2000)
+    Loop(task, pilot).run(n_replicas=8, seed=0, duration_s=40.0, sinks=(acc,))
+    scores = acc.results(task)
+    assert np.all(np.isfinite(scores["los_deg"])) and np.all(scores["los_deg"] < 2.0)
+    assert np.all(scores["delta_ep_in"] > 0.01)
+
+
+@pytest.mark.parametrize("old,new,match", [
+    ('rows = ["K", "K/s", "K/s^2", "K/s(s^2+1.414s+1)"]', 'rows = ["K", "K/s", "K/S^2"]', "not in"),
+    ('rows = ["K", "K/s", "K/s^2", "K/s(s^2+1.414s+1)"]', 'rows = ["K/s", "K/s peripheral"]', "same order"),
+    ('[[pilots.structural.axes]]\ndisplay = "lambda_deg"', '[[pilots.structural.axes]]\ndisplay = "lambda_rate"',
+     "not one of the task's displays"),
+    ('table = "hess_table1.toml"', 'table = "missing.toml"', "missing.toml"),
+    ('rate_gain_fraction = 0.95', 'rate_gain_fraction = -1', "rate_gain_fraction"),
+])
+def test_bad_structural_sections(tmp_path, old, new, match):
+    path = write_variant(tmp_path, TASK, old, new)
+    path.write_text(path.read_text().replace('table = "hess_table1.toml"', f'table = "{HESS}"'))
+    with pytest.raises(ConfigError, match=match):
+        make_pilot("structural", load_task(path))
+
+
+def test_cli_predict_montecarlo_side_by_side_and_log_metadata(capsys, tmp_path):
+    from simpilot.cli import main
+    from simpilot.log import read_log
+
+    assert main(["predict", str(SMALL), "--pilot", "structural"]) == 0
+    out = capsys.readouterr().out
+    assert "Table row 'K/s' (k = 1)" in out and "sigma error_deg" in out
+    assert main(["montecarlo", str(SMALL), "--pilot", "ocm", "--pilot", "structural", "--replicas", "8",
+                 "--chunks", "1", "--run-in", "10", "--window", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "pilot structural" in out and "side by side" in out
+    table = out.split("side by side")[1].splitlines()
+    assert "ocm" in table[1] and "structural" in table[1] and table[2].split()[0] == "error_deg"
+    log = tmp_path / "s.mcap"
+    assert main(["run", str(SMALL), "--pilot", "structural", "--duration", "8", "--log", str(log)]) == 0
+    (axis,) = json.loads(read_log(log).metadata["pilot_parameters"]).values()
+    assert axis["k"] == 1 and axis["K_e"] == pytest.approx(22.2 / 2, rel=2e-3)  # Table K_e over K = 2
