@@ -230,11 +230,6 @@ class DiscreteSystem:
         C = np.hstack([other.D @ self.C, other.C])
         return DiscreteSystem(Phi, G, C, other.D @ self.D)
 
-    def parallel(self, other: "DiscreteSystem") -> "DiscreteSystem":
-        """Sum of the outputs of two systems driven by the same input."""
-        return DiscreteSystem(scipy.linalg.block_diag(self.Phi, other.Phi), np.vstack([self.G, other.G]),
-                              np.hstack([self.C, other.C]), self.D + other.D)
-
     def beside(self, other: "DiscreteSystem") -> "DiscreteSystem":
         """Block-diagonal union: inputs and outputs stacked, no interaction."""
         return DiscreteSystem(scipy.linalg.block_diag(self.Phi, other.Phi), scipy.linalg.block_diag(self.G, other.G),

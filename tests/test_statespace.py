@@ -2,9 +2,11 @@
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from simpilot.errors import ConfigError
-from simpilot.statespace import noise_covariance, stationary_covariance, zoh
+from simpilot.statespace import (DiscreteSystem, feedback_matrix, growth_rate, noise_covariance,
+                                  stationary_covariance, zoh)
 
 H = 0.01
 
@@ -50,3 +52,31 @@ def test_zoh_rejects_bad_steps():
         zoh(np.eye(1), np.eye(1), -0.01)
     with pytest.raises(ConfigError, match="delays"):
         zoh(np.eye(1), np.eye(1), 0.01, -0.1)
+
+
+def test_discrete_series_and_delay_against_direct_simulation():
+    """A first-order lag then a 3-tick delay, composed, equals the two simulated one after the other."""
+    lag = DiscreteSystem(np.array([[0.9]]), np.array([[1.0]]), np.array([[0.5]]), np.array([[0.2]]))
+    both = lag.then(DiscreteSystem.delay(3))
+    u = np.random.default_rng(0).standard_normal(50)
+    _, y1, _ = signal.dlsim((lag.Phi, lag.G, lag.C, lag.D, 1.0), u)
+    _, y2, _ = signal.dlsim((both.Phi, both.G, both.C, both.D, 1.0), u)
+    np.testing.assert_allclose(y2[3:, 0], y1[:-3, 0], atol=1e-12)
+    np.testing.assert_allclose(y2[:3, 0], 0.0)
+
+
+def test_feedback_matrix_and_growth_rate():
+    """x[k+1] = a x + b u, y = x, u = -K y: the closed-loop pole is a - b K; with a pure-gain plant
+    (feedthrough) and a strictly proper controller the loop pole is the controller's shifted one."""
+    plant = DiscreteSystem(np.array([[1.0]]), np.array([[0.1]]), np.array([[1.0]]), np.zeros((1, 1)))
+    M = feedback_matrix(plant, DiscreteSystem.gain(-2.0))
+    np.testing.assert_allclose(M, [[0.8]])
+    assert growth_rate(M, 0.1) == pytest.approx(np.log(0.8) / 0.1)
+    gain_plant = DiscreteSystem.gain(3.0)
+    ctrl = DiscreteSystem(np.array([[0.5]]), np.array([[1.0]]), np.array([[0.1]]), np.zeros((1, 1)))
+    np.testing.assert_allclose(feedback_matrix(gain_plant, ctrl), [[0.5 + 0.3]])
+    # a pole at z = 1 (an integrator) is left out once slower modes are excluded
+    assert growth_rate(np.diag([1.0, 0.5]), 0.01) == 0.0
+    assert growth_rate(np.diag([1.0, 0.5]), 0.01, slowest_rad_s=0.01) == pytest.approx(np.log(0.5) / 0.01)
+    with pytest.raises(ConfigError, match="not well posed"):
+        feedback_matrix(DiscreteSystem.gain(1.0), DiscreteSystem.gain(1.0))

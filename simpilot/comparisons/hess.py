@@ -110,7 +110,7 @@ def run_case(case: HessCase, exp: dict, path: Path, text: str, seed: int) -> Cas
     s = task.sines
     pred = averaged_prediction(task, [StructuralPilot(model, case.element, task.dt_s, "error", "u")])
     # B >= 1: the running-variance scaling has no fixed point, so it is held at the remnant-free A
-    A, B, running, sigma2 = pred.A[0], pred.B[0, 0], bool(pred.running[0]), pred.error_variance[0]
+    B, running, sigma2 = pred.B[0, 0], bool(pred.running[0]), pred.error_variance[0]
     pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u",
                             dwell_1_s=tuple(exp["dwell_1_s"]), dwell_0_min_s=float(exp["dwell_0_min_s"]),
                             variance_time_constant_s=float(exp["remnant_variance_time_constant_s"]) if running else np.inf,
