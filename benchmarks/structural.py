@@ -1,0 +1,59 @@
+"""Structural-pilot benchmarks on the F-14 task: design time, averaged prediction, loop throughput.
+
+    python benchmarks/structural.py [--replicas 1000] [--duration 90]
+
+No target is set for this pilot; the figures show where the time goes. The pilot is built once
+(design + prediction) and then flown; one process, no log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from simpilot.analysis import ScoreAccumulator
+from simpilot.loop import Loop
+from simpilot.pilots import make_pilot
+from simpilot.pilots.structural_design import averaged_prediction
+from simpilot.task import load_task
+
+TASK = Path(__file__).resolve().parents[1] / "tasks" / "f14_tracking.toml"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--replicas", type=int, default=1000)
+    ap.add_argument("--duration", type=float, default=90.0, help="sim seconds per replica (default 90)")
+    args = ap.parse_args()
+    task = load_task(TASK)
+
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        pilot = make_pilot("structural", task)
+        times.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    averaged_prediction(task, pilot.axes)
+    pred = time.perf_counter() - t0
+    print(f"F-14 structural pilot: built (both axes designed, prediction, loop checks) in best {min(times):.2f} s; "
+          f"the averaged prediction alone {pred:.2f} s")
+
+    def fly(n: int) -> float:
+        acc = ScoreAccumulator(task, int(round(task.run_in_s / task.dt_s)))
+        t0 = time.perf_counter()
+        Loop(task, pilot).run(n_replicas=n, seed=0, duration_s=args.duration, sinks=(acc,))
+        return time.perf_counter() - t0
+
+    one = fly(1)
+    print(f"\nloop, structural pilot, {args.duration:g} s at {1 / task.dt_s:g} Hz, sum-of-sines reticle, no log")
+    print(f"{'replicas':>9} {'wall s':>8} {'replica-s/s':>12} {'vs per-replica loop':>20}")
+    print(f"{1:>9} {one:>8.2f} {args.duration / one:>12,.0f} {'1.0x':>20}")
+    for n in (100, args.replicas):
+        wall = fly(n)
+        print(f"{n:>9} {wall:>8.2f} {n * args.duration / wall:>12,.0f} {one * n / wall:>19.1f}x")
+    print("per-replica loop: the same replicas run one at a time (one replica's time x replicas)")
+
+
+if __name__ == "__main__":
+    main()
