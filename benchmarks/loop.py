@@ -20,8 +20,7 @@ from simpilot.loop import Loop
 from simpilot.pilots import make_pilot
 from simpilot.task import load_task
 
-TASK = Path(__file__).resolve().parents[1] / "tasks" / "f14_tracking.toml"
-
+from common import TASK
 
 def batch_seconds(task, n: int, duration: float, log: bool, folder: Path) -> float:
     loop = Loop(task, make_pilot("crossover", task))

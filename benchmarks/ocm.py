@@ -8,23 +8,17 @@ OCM pilot >= 50,000 replica-seconds per wall second (aggregate real-time factor)
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
 from simpilot.comparisons.f14_sensitivity import cases, run_sweeps
 from simpilot.pilots.ocm_solver import read_parameters, solve
 from simpilot.runner import run_scores
 from simpilot.task import load_task
 
-TASK = Path(__file__).resolve().parents[1] / "tasks" / "f14_tracking.toml"
-
+from common import TASK, batch_arguments
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--replicas", type=int, default=1000)
-    ap.add_argument("--duration", type=float, default=90.0, help="sim seconds per replica (default 90)")
-    args = ap.parse_args()
+    args = batch_arguments(__doc__)
     task = load_task(TASK, "filtered_noise")
     params = read_parameters(task)
 

@@ -8,9 +8,7 @@ No target is set for this pilot; the figures show where the time goes. The pilot
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
 from simpilot.analysis import ScoreAccumulator
 from simpilot.loop import Loop
@@ -18,14 +16,10 @@ from simpilot.pilots import make_pilot
 from simpilot.pilots.structural_design import averaged_prediction
 from simpilot.task import load_task
 
-TASK = Path(__file__).resolve().parents[1] / "tasks" / "f14_tracking.toml"
-
+from common import TASK, batch_arguments
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--replicas", type=int, default=1000)
-    ap.add_argument("--duration", type=float, default=90.0, help="sim seconds per replica (default 90)")
-    args = ap.parse_args()
+    args = batch_arguments(__doc__)
     task = load_task(TASK)
 
     times = []
@@ -49,7 +43,7 @@ def main() -> None:
     print(f"\nloop, structural pilot, {args.duration:g} s at {1 / task.dt_s:g} Hz, sum-of-sines reticle, no log")
     print(f"{'replicas':>9} {'wall s':>8} {'replica-s/s':>12} {'vs per-replica loop':>20}")
     print(f"{1:>9} {one:>8.2f} {args.duration / one:>12,.0f} {'1.0x':>20}")
-    for n in (100, args.replicas):
+    for n in sorted({100, args.replicas}):
         wall = fly(n)
         print(f"{n:>9} {wall:>8.2f} {n * args.duration / wall:>12,.0f} {one * n / wall:>19.1f}x")
     print("per-replica loop: the same replicas run one at a time (one replica's time x replicas)")

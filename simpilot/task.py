@@ -155,6 +155,25 @@ def load_task(path: str | Path, disturbance_kind: str | None = None) -> Task:
     return task
 
 
+def pilot_axes(task: Task, pilot: str) -> list[tuple[Section, str, str]]:
+    """The [[pilots.<pilot>.axes]] of a task as (section, display, control): each names one of the
+    task's displays and controls, there is at least one, and no control is driven twice."""
+    sec = task.pilots.section(pilot)
+    axes = []
+    for a in sec.sections("axes"):
+        display, control = a.string("display"), a.string("control")
+        if display not in task.displays:
+            raise ConfigError(f"{a.where}: display {display!r} is not one of the task's displays")
+        if control not in task.controls:
+            raise ConfigError(f"{a.where}: control {control!r} is not one of the task's controls")
+        axes.append((a, display, control))
+    if not axes:
+        raise ConfigError(f"{sec.where}: no [[pilots.{pilot}.axes]]")
+    if len({c for _, _, c in axes}) != len(axes):
+        raise ConfigError(f"{sec.where}: two axes drive the same control")
+    return axes
+
+
 def _known(sec: Section, key: str, known: list[str], what: str) -> tuple[str, ...]:
     names = sec.strings(key)
     bad = [n for n in names if n not in known]

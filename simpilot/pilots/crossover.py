@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..statespace import zoh
-from ..task import Task
+from ..task import Task, pilot_axes
 
 
 @dataclass(frozen=True)
@@ -50,28 +50,11 @@ class CrossoverAxis:
 
 
 def read_axes(task: Task) -> list[CrossoverAxis]:
-    sec = task.pilots.section("crossover")
-    axes = []
-    for a in sec.sections("axes"):
-        axis = CrossoverAxis(
-            display=a.string("display"),
-            control=a.string("control"),
-            gain=a.number("gain"),
-            lead_s=a.number("lead_s", 0.0, nonnegative=True),
-            lag_s=a.number("lag_s", 0.0, nonnegative=True),
-            delay_s=a.number("delay_s", nonnegative=True),
-        )
-        if axis.display not in task.displays:
-            raise ConfigError(f"{a.where}: display {axis.display!r} is not one of the task's displays")
-        if axis.control not in task.controls:
-            raise ConfigError(f"{a.where}: control {axis.control!r} is not one of the task's controls")
-        axes.append(axis)
-    if not axes:
-        raise ConfigError(f"{sec.where}: no [[pilots.crossover.axes]]")
-    controls = [a.control for a in axes]
-    if len(set(controls)) != len(controls):
-        raise ConfigError(f"{sec.where}: two axes drive the same control")
-    return axes
+    return [CrossoverAxis(display=display, control=control, gain=a.number("gain"),
+                          lead_s=a.number("lead_s", 0.0, nonnegative=True),
+                          lag_s=a.number("lag_s", 0.0, nonnegative=True),
+                          delay_s=a.number("delay_s", nonnegative=True))
+            for a, display, control in pilot_axes(task, "crossover")]
 
 
 class CrossoverPilot:

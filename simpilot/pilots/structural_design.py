@@ -37,6 +37,7 @@ from ..analysis import loop_margins
 from ..config import check_number
 from ..errors import ConfigError
 from ..statespace import DiscreteSystem, feedback_matrix, growth_rate, loop_growth_rate, zoh
+from ..task import pilot_axes
 from .structural import StructuralAxesPilot, StructuralPilot
 from .structural_model import ControlledElement, HessCase, StructuralModel, StructuralParameters, read_cases
 
@@ -191,25 +192,21 @@ def design_axis(plant: AxisPlant, rows: dict[int, HessCase], dt: float, rule: De
     raise ConfigError(f"{plant.name}: no structural-model design satisfies the rule ({'; '.join(tried[:8])})")
 
 
-def vehicle_axis_plant(task, display: str, control: str) -> AxisPlant:
-    """display / control of a task's linear vehicle, the other controls held at zero."""
+def vehicle_plant(task, displays, controls) -> DiscreteSystem:
+    """`controls` -> `displays` of a task's linear vehicle (other controls held at zero), exact ZOH,
+    the disturbance states left out."""
     m, iv = task.aircraft.model, task.vehicle_index
-    i, j = m.output_index([display])[0], m.input_index([control])[0]
-    if m.D[i, j] != 0:
-        raise ConfigError(f"structural pilot: display {display!r} has feedthrough from {control!r}")
-    disc = zoh(m.A[np.ix_(iv, iv)], m.B[iv][:, [j]], task.dt_s)
-    return AxisPlant(f"{display}/{control}", DiscreteSystem(disc.Phi, disc.G_late, m.C[[i]][:, iv], np.zeros((1, 1))),
-                     lambda w: -m.frequency_response(w, display, control))
-
-
-def vehicle_plant(task, displays: tuple[str, ...]) -> DiscreteSystem:
-    """The task's controls -> `displays`, exact ZOH of the vehicle (disturbance states left out)."""
-    m, iv = task.aircraft.model, task.vehicle_index
-    rows, cols = m.output_index(list(displays)), m.input_index(list(task.controls))
+    rows, cols = m.output_index(list(displays)), m.input_index(list(controls))
     if np.any(m.D[np.ix_(rows, cols)]):
         raise ConfigError("structural pilot: a display has feedthrough from a control")
     disc = zoh(m.A[np.ix_(iv, iv)], m.B[iv][:, cols], task.dt_s)
     return DiscreteSystem(disc.Phi, disc.G_late, m.C[np.ix_(rows, iv)], np.zeros((len(rows), len(cols))))
+
+
+def vehicle_axis_plant(task, display: str, control: str) -> AxisPlant:
+    """One display / control pair of a task's linear vehicle as a plant."""
+    return AxisPlant(f"{display}/{control}", vehicle_plant(task, [display], [control]),
+                     lambda w: -task.aircraft.model.frequency_response(w, display, control))
 
 
 def read_rule(sec) -> DesignRule:
@@ -249,18 +246,8 @@ def structural_pilot(task) -> StructuralAxesPilot:
     switching = dict(dwell_1_s=tuple(check_number(v, f"{sec.where}: dwell_1_s") for v in dwell),
                      dwell_0_min_s=sec.number("dwell_0_min_s", 0.5, positive=True))
     time_constant = sec.number("remnant_variance_time_constant_s", 10.0, positive=True)
-    designs = []
-    for a in sec.sections("axes"):
-        display, control = a.string("display"), a.string("control")
-        if display not in task.displays:
-            raise ConfigError(f"{a.where}: display {display!r} is not one of the task's displays")
-        if control not in task.controls:
-            raise ConfigError(f"{a.where}: control {control!r} is not one of the task's controls")
-        designs.append((display, control, design_axis(vehicle_axis_plant(task, display, control), rows, task.dt_s, rule)))
-    if not designs:
-        raise ConfigError(f"{sec.where}: no [[pilots.structural.axes]]")
-    if len({c for _, c, _ in designs}) != len(designs):
-        raise ConfigError(f"{sec.where}: two axes drive the same control")
+    designs = [(display, control, design_axis(vehicle_axis_plant(task, display, control), rows, task.dt_s, rule))
+               for _, display, control in pilot_axes(task, "structural")]
 
     def axes(variances=None, running=None):
         return [StructuralPilot(StructuralModel(d.params), d.element(), task.dt_s, display, control, **switching,
@@ -271,7 +258,7 @@ def structural_pilot(task) -> StructuralAxesPilot:
     prediction = averaged_prediction(task, axes())
     pilot = StructuralAxesPilot(axes(prediction.error_variance, prediction.running), task.displays, task.controls)
     pilot.designs, pilot.prediction = [d for _, _, d in designs], prediction
-    plant = vehicle_plant(task, pilot.displays)
+    plant = vehicle_plant(task, pilot.displays, task.controls)
     pilot.growth_rates = {}
     dwell_max = switching["dwell_1_s"][1]
     for positions in itertools.product((0, 1), repeat=len(designs)):
