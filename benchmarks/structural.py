@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import time
 
-from simpilot.analysis import ScoreAccumulator
 from simpilot.loop import Loop
-from simpilot.pilots import make_pilot
-from simpilot.pilots.structural_design import averaged_prediction
+from simpilot.pilots.structural.prediction import averaged_prediction
+from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
 
 from common import TASK, batch_arguments
@@ -25,18 +24,19 @@ def main() -> None:
     times = []
     for _ in range(3):
         t0 = time.perf_counter()
-        pilot = make_pilot("structural", task)
+        pilot = task.make_pilot("structural")
         times.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
-    averaged_prediction(task, pilot.axes)
+    averaged_prediction(task.plant, pilot.axes)
     pred = time.perf_counter() - t0
     print(f"F-14 structural pilot: built (both axes designed, prediction, loop checks) in best {min(times):.2f} s; "
           f"the averaged prediction alone {pred:.2f} s")
 
     def fly(n: int) -> float:
-        acc = ScoreAccumulator(task, int(round(task.run_in_s / task.dt_s)))
+        acc = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
+        loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
         t0 = time.perf_counter()
-        Loop(task, pilot).run(n_replicas=n, seed=0, duration_s=args.duration, sinks=(acc,))
+        loop.run(n_replicas=n, seed=0, duration_s=args.duration, sinks=(acc,))
         return time.perf_counter() - t0
 
     one = fly(1)

@@ -1,9 +1,9 @@
-"""Statistics of runs and loop properties from frequency responses.
+"""Loop properties from frequency responses, and frequency-domain measurements of runs.
 
-* `ScoreAccumulator`: RMS of the task's scores over the measurement window, per replica
-  (a loop sink, so scores need no log).
-* `mean_ci`: mean across replicas with a Student-t confidence interval.
 * `loop_margins`: crossover frequency and phase margin of an open loop L(j omega).
+* `describing_function`, `gap_spectrum`, `interpolate_df`: Fourier measurement with sum-of-sines
+  forcing (windows of whole periods): the describing function at the forcing harmonics, the
+  remnant between them.
 """
 
 from __future__ import annotations
@@ -11,65 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
-
-from .task import Task
-
-
-class ScoreAccumulator:
-    """Sums squares of the score signals for ticks k >= start_tick.
-
-    score = sqrt(sum over its signals of mean square), i.e. the RMS for one signal and
-    sigma_LOS = sqrt(sigma_mu^2 + sigma_lambda^2) for two (seed 000 Sec. 4).
-    """
-
-    def __init__(self, task: Task, start_tick: int):
-        names = task.signal_names
-        self.scores = task.scores
-        self.start_tick = start_tick
-        self.columns = tuple(sorted({names.index(s) for sc in task.scores for s in sc.signals}))
-        self._where = {c: i for i, c in enumerate(self.columns)}
-        self._sum = None
-        self.n_ticks = 0
-
-    def record(self, k: int, values: np.ndarray) -> None:
-        if k < self.start_tick:
-            return
-        sq = values**2
-        self._sum = sq if self._sum is None else self._sum + sq
-        self.n_ticks += 1
-
-    def results(self, task: Task) -> dict[str, np.ndarray]:
-        """Score name -> per-replica value; empty when no tick fell in the window."""
-        if self.n_ticks == 0:
-            return {}
-        ms = self._sum / self.n_ticks
-        names = task.signal_names
-        return {
-            sc.name: np.sqrt(sum(ms[:, self._where[names.index(s)]] for s in sc.signals))
-            for sc in self.scores
-        }
-
-
-@dataclass(frozen=True)
-class Estimate:
-    mean: float
-    half_width: float  # nan with one sample
-    n: int
-    level: float
-
-    def interval(self) -> tuple[float, float]:
-        return self.mean - self.half_width, self.mean + self.half_width
-
-
-def mean_ci(values: np.ndarray, level: float = 0.95) -> Estimate:
-    """Mean with the two-sided Student-t interval mean +- t_{(1+level)/2, n-1} s / sqrt(n)."""
-    v = np.asarray(values, float)
-    n = v.size
-    if n < 2:
-        return Estimate(float(v.mean()), float("nan"), n, level)
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * v.std(ddof=1) / np.sqrt(n)
-    return Estimate(float(v.mean()), float(half), n, level)
 
 
 @dataclass(frozen=True)

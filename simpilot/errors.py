@@ -6,8 +6,13 @@ class SimpilotError(Exception):
 
 
 class ConfigError(SimpilotError):
-    """A data file (aircraft, task) is missing, malformed or inconsistent."""
+    """A data file (aircraft, task, filter) or a name in it is missing, malformed or inconsistent."""
 
 
 class SimulationError(SimpilotError):
-    """A run cannot proceed: non-finite signals, unstable loop, bad run parameters."""
+    """A run cannot proceed: diverging signals, a failed vehicle, bad run parameters."""
+
+
+class NumericalError(SimpilotError):
+    """A computation on a model fails: an unstable or non-converging model, an unsolvable Riccati
+    equation, an ill-posed feedback loop, a plant no design rule can fly."""

@@ -1,19 +1,21 @@
-"""The one fixed-rate loop: vehicle, disturbance, displays and pilot on a replica batch.
+"""The one fixed-rate loop: a vehicle, a disturbance and a pilot on a batch of replicas (headless,
+batch or real time), the task's signals to the sinks.
 
-Every block has ``reset(rng, n_replicas)`` and ``step(...)`` and keeps its state as
-arrays shaped (n_replicas, n). Per tick k (t_k = k dt):
+The loop sees blocks (`blocks`) and a signal map (`signals`), never a task file or a matrix. Per
+tick k (t_k = k dt):
 
-1. d_k  : disturbance states at t_k (the reticle filter)
-2. y_k  : displays = C_v x_k + C_d d_k + D u_{k-1}  (sampled before the pilot acts, so a
-          display with feedthrough sees the control held since the last tick)
-3. u_k  : pilot.step(y_k), held constant over [t_k, t_{k+1}) (zero-order hold)
-4. sinks: signals_k = [all outputs at (x_k, d_k, u_k), u_k] to the log and the scores
-          (only the columns some sink reads are computed)
-5. x_{k+1} = Phi x_k + G u_k (exact ZOH), d_{k+1} = disturbance.step()
+1. w_k  : the disturbance's outputs at t_k (the reticle; gusts, the vehicle's exogenous inputs)
+2. y_k  : the pilot's displays from the vehicle's outputs with the controls held since the last
+          tick (a display with feedthrough sees u_{k-1}) and the disturbance's outputs
+3. u_k  : pilot.step(displays), held constant over [t_k, t_{k+1}) (zero-order hold)
+4. sinks: the signals they read at (x_k, w_k, u_k) (only what some sink reads is computed)
+5. the vehicle advances over the tick with u_k and w_k held, the disturbance to t_{k+1}
 
-Headless runs go as fast as possible; real-time runs wait for each tick's wall-clock
-deadline t0 + k dt and record how late every tick started. Ctrl-C (SIGINT) ends the run
-after the current tick, so logs are always finalised at a tick boundary.
+Headless runs go as fast as possible; real-time runs wait for each tick's wall-clock deadline
+t0 + k dt and record how late every tick started. Every simulated second the displays, controls
+and sink signals are checked for divergence. Ctrl-C (SIGINT) ends the run after the current tick,
+so logs are always finalised at a tick boundary. BLAS runs on one thread: the loop's products are
+small, and a second thread only adds contention.
 """
 
 from __future__ import annotations
@@ -22,37 +24,13 @@ import signal
 import threading
 import time
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
-from .errors import SimulationError
-from .task import Task
-from .vehicles import LinearVehicle
-
-#: any signal beyond this magnitude means the closed loop has diverged
-DIVERGENCE_LIMIT = 1e6
-
-
-class Pilot(Protocol):
-    name: str
-    #: the vehicle outputs the pilot perceives, in the order `step` receives them
-    displays: tuple[str, ...]
-
-    def reset(self, rng: np.random.Generator, n_replicas: int) -> None: ...
-
-    def step(self, displays: np.ndarray) -> np.ndarray:
-        """Displays (n_replicas, n_displays) at t_k -> controls (n_replicas, n_controls)."""
-        ...
-
-
-class Sink(Protocol):
-    #: the signal columns (indices into `Task.signal_names`) the sink reads, or None for all
-    columns: tuple[int, ...] | None
-
-    def record(self, k: int, values: np.ndarray) -> None:
-        """values: (n_replicas, len(columns)) at tick k, in `columns` order (all signals if None)."""
-        ...
+from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
+from .errors import ConfigError, SimulationError
+from .signals import SignalMap, column_index
 
 
 @dataclass(frozen=True)
@@ -92,60 +70,74 @@ class RunResult:
 
 
 class Loop:
-    """A linear vehicle with a separable disturbance filter, closed by a pilot."""
+    """A vehicle and a disturbance closed by a pilot, the signals named by `signals`."""
 
-    def __init__(self, task: Task, pilot: Pilot):
-        self.task = task
-        self.pilot = pilot
-        m = task.aircraft.model
-        iv, idist = task.vehicle_index, task.disturbance_index
-        self.dt = task.dt_s
-        self.vehicle = LinearVehicle(m.A[np.ix_(iv, iv)], m.B[iv], self.dt)
-        self.disturbance = task.make_disturbance()
-        disp = m.output_index(list(pilot.displays), "display of the pilot")
-        self._disp = (m.C[np.ix_(disp, iv)].T.copy(), m.C[np.ix_(disp, idist)].T.copy(), m.D[disp].T.copy())
-        n_u = len(m.inputs)
-        self._sig = (
-            np.hstack([m.C[:, iv].T, np.zeros((len(iv), n_u))]),
-            np.hstack([m.C[:, idist].T, np.zeros((len(idist), n_u))]),
-            np.hstack([m.D.T, np.eye(n_u)]),
-        )
-        self._control_index = np.array(m.input_index(list(task.controls)))
-        self.n_inputs = n_u
+    def __init__(self, vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, signals: SignalMap, dt_s: float):
+        self.vehicle, self.disturbance, self.pilot, self.signals, self.dt = vehicle, disturbance, pilot, signals, dt_s
+        inputs = [s.name for s in vehicle.input_signals]
+        bad = [c for c in pilot.controls if c not in inputs]
+        if bad:
+            raise ConfigError(f"pilot {pilot.name!r} flies {bad}, which are not inputs of the vehicle ({', '.join(inputs)})")
+        self._drives_all = tuple(pilot.controls) == tuple(inputs)
+        self._control_cols = column_index([inputs.index(c) for c in pilot.controls])
+        self._exogenous = [s.name for s in vehicle.exogenous_signals]
+        outputs = [s.name for s in disturbance.output_signals]
+        missing = [w for w in self._exogenous if w not in outputs]
+        if missing:
+            raise ConfigError(f"the vehicle's exogenous inputs {missing} are not outputs of the disturbance")
+        signals.check(pilot.displays, "display")
         self._stop = False
 
     def request_stop(self) -> None:
         """Ask the loop to end after the current tick (what Ctrl-C does)."""
         self._stop = True
 
-    def run(
-        self,
-        *,
-        n_replicas: int,
-        seed: int | np.random.SeedSequence,
-        duration_s: float,
-        realtime: bool = False,
-        sinks: tuple[Sink, ...] = (),
-    ) -> RunResult:
+    def run(self, *, n_replicas: int, seed: int | np.random.SeedSequence, duration_s: float,
+            realtime: bool = False, sinks: tuple[Sink, ...] = ()) -> RunResult:
         if n_replicas < 1:
             raise SimulationError(f"replicas must be >= 1, got {n_replicas}")
         if not duration_s > 0 or not np.isfinite(duration_s):
             raise SimulationError(f"duration must be a positive number of seconds, got {duration_s}")
+        needs = self.pilot.needs
+        if needs.realtime and not realtime:
+            raise SimulationError(f"pilot {self.pilot.name!r} flies only in real time")
+        if needs.max_replicas is not None and n_replicas > needs.max_replicas:
+            raise SimulationError(f"pilot {self.pilot.name!r} flies at most {needs.max_replicas} replica(s) at once")
+        with threadpool_limits(1, user_api="blas"):
+            return self._run(n_replicas, seed, duration_s, realtime, sinks)
+
+    def _plans(self, sinks: tuple[Sink, ...]):
+        """Display and sink plans, bound to the outputs the vehicle and the disturbance are asked for."""
+        signals = self.signals
+        if any(s.signals is None for s in sinks):
+            sink_names = signals.names
+        else:
+            wanted = {n for s in sinks for n in signals.check(s.signals, "sink signal")}
+            sink_names = tuple(n for n in signals.names if n in wanted)
+        displays = signals.plan(self.pilot.displays)
+        recorded = signals.plan(sink_names) if sinks else None
+        plans = [p for p in (displays, recorded) if p is not None]
+        vehicle_out = tuple(dict.fromkeys(n for p in plans for n in p.vehicle_outputs))  # in order of first use
+        disturbance_out = tuple(dict.fromkeys([*self._exogenous, *(n for p in plans for n in p.disturbance_outputs)]))
+        self.vehicle.observe(vehicle_out)
+        self.disturbance.observe(disturbance_out)
+        for p in plans:
+            p.bind(vehicle_out, disturbance_out)
+        exogenous = column_index([disturbance_out.index(w) for w in self._exogenous])
+        sink_cols = [None if s.signals is None or tuple(s.signals) == sink_names
+                     else column_index([sink_names.index(n) for n in s.signals]) for s in sinks]
+        return displays, recorded, sink_names, exogenous, sink_cols
+
+    def _run(self, n_replicas, seed, duration_s, realtime, sinks) -> RunResult:
         n_ticks = int(round(duration_s / self.dt))
-        rng_disturbance, rng_pilot = np.random.default_rng(seed).spawn(2)
-        self.vehicle.reset(None, n_replicas)
-        d = self.disturbance.reset(rng_disturbance, n_replicas)
-        self.pilot.reset(rng_pilot, n_replicas)
-        u = np.zeros((n_replicas, self.n_inputs))
-        Cv, Cd, Du = self._disp
-        Sv, Sd, Su = self._sig
-        groups: dict[tuple[int, ...] | None, list] = {}
-        for sink in sinks:
-            groups.setdefault(sink.columns, []).append(sink)
-        plans = [
-            (tuple(M if cols is None else M[:, list(cols)].copy() for M in self._sig), members)
-            for cols, members in groups.items()
-        ]
+        vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
+        displays_plan, sinks_plan, sink_names, exogenous, sink_cols = self._plans(sinks)
+        # the first two children are the disturbance's and the pilot's streams of earlier versions
+        rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(seed).spawn(3)
+        n_inputs = len(vehicle.input_signals)
+        u = np.zeros((n_replicas, n_inputs))
+        held = u if self._drives_all else np.zeros((n_replicas, n_inputs))
+        no_exogenous = np.zeros((n_replicas, 0))
         check_every = max(1, int(round(1.0 / self.dt)))
         lateness = np.zeros(n_ticks) if realtime else None
         self._stop = False
@@ -154,6 +146,20 @@ class Loop:
             previous_handler = signal.signal(signal.SIGINT, lambda *_: self.request_stop())
         k = 0
         try:
+            vehicle.reset(rng_vehicle, n_replicas)
+            disturbance.reset(rng_disturbance, n_replicas)
+            pilot.reset(rng_pilot, n_replicas)
+            units = self.signals.units
+            for sink in sinks:
+                names = sink_names if sink.signals is None else tuple(sink.signals)
+                sink.start(Stream(names, tuple(units[n] for n in names), n_replicas, self.dt))
+            # the hot loop: bound methods and flags in locals
+            disturbance_outputs, vehicle_outputs = disturbance.outputs, vehicle.outputs
+            shown_of, step = displays_plan.evaluate, pilot.step
+            recorded_of = None if sinks_plan is None else sinks_plan.evaluate
+            records = [(sink.record, cols) for sink, cols in zip(sinks, sink_cols)]
+            advance_vehicle, advance_disturbance = vehicle.advance, disturbance.advance
+            has_exogenous, drives_all, control_cols = bool(self._exogenous), self._drives_all, self._control_cols
             t0 = time.perf_counter()
             while k < n_ticks and not self._stop:
                 if realtime:
@@ -162,51 +168,33 @@ class Loop:
                     if wait > 0:
                         time.sleep(wait)
                     lateness[k] = time.perf_counter() - deadline
-                x = self.vehicle.x
-                y = x @ Cv + d @ Cd + u @ Du
-                u = np.zeros_like(u)
-                u[:, self._control_index] = self.pilot.step(y)
-                if k % check_every == 0:
-                    self._check(x @ Sv + d @ Sd + u @ Su, k)
-                for (Pv, Pd, Pu), members in plans:
-                    values = x @ Pv + d @ Pd + u @ Pu
-                    for sink in members:
-                        sink.record(k, values)
-                self.vehicle.step(u)
-                d = self.disturbance.step()
+                forcing = disturbance_outputs()
+                w = forcing[:, exogenous] if has_exogenous else no_exogenous
+                shown = shown_of(vehicle_outputs(u, w), forcing, u)
+                controls = step(shown)
+                if drives_all:
+                    u = controls
+                else:
+                    held[:, control_cols] = controls
+                    u = held
+                checking = k % check_every == 0
+                if checking:
+                    check_divergence(shown, pilot.displays, k * self.dt, "display")
+                    check_divergence(controls, pilot.controls, k * self.dt, "control")
+                if recorded_of is not None:
+                    values = recorded_of(vehicle_outputs(u, w), forcing, u)
+                    if checking:
+                        check_divergence(values, sink_names, k * self.dt)
+                    for record, cols in records:
+                        record(k, values if cols is None else values[:, cols])
+                advance_vehicle(u, w)
+                advance_disturbance()
                 k += 1
         finally:
             if previous_handler is not None:
                 signal.signal(signal.SIGINT, previous_handler)
-            for block in (self.disturbance, self.pilot):  # stop blocks' noise workers
-                close = getattr(block, "close", None)
-                if close is not None:
-                    close()
+            for block in (vehicle, disturbance, pilot):
+                block.close()
         timing = Timing(self.dt, lateness[:k]) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
         return RunResult(status, k, n_replicas, self.dt, timing)
-
-    def _check(self, signals: np.ndarray, k: int) -> None:
-        bad = ~np.isfinite(signals) | (np.abs(signals) > DIVERGENCE_LIMIT)
-        if bad.any():
-            rep, col = np.argwhere(bad)[0]
-            name = self.task.signal_names[col]
-            raise SimulationError(
-                f"signal {name!r} of replica {rep} diverged at t = {k * self.dt:.2f} s "
-                f"(value {signals[rep, col]:.3g}): the closed loop is unstable"
-            )
-
-
-class MemoryRecorder:
-    """Keeps every signal of every tick: array (n_ticks, n_replicas, n_signals)."""
-
-    columns = None
-
-    def __init__(self) -> None:
-        self.frames: list[np.ndarray] = []
-
-    def record(self, k: int, signals: np.ndarray) -> None:
-        self.frames.append(signals.copy())
-
-    def array(self) -> np.ndarray:
-        return np.stack(self.frames)

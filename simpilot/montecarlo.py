@@ -1,11 +1,11 @@
 """Monte Carlo check of a pilot model's steady-state predictions.
 
-N replicas run for a run-in plus a measurement window. For each score the Monte Carlo
-estimate is sqrt(mean over replicas of the window mean square), with the interval
-[sqrt(M - h), sqrt(M + h)], M +- h the Student-t interval of the mean square. It is
-compared with the continuous-time prediction of the model and with the exact stationary
-statistics of the simulated discrete loop (which separate discretisation from error).
-A score agrees when it is within `tolerance` of the prediction or the prediction is in the CI.
+N replicas run for a run-in plus a measurement window. For each score the Monte Carlo estimate is
+sqrt(mean over replicas of the window mean square), with the interval [sqrt(M - h), sqrt(M + h)],
+M +- h the Student-t interval of the mean square. It is compared with the pilot's own prediction
+(`Pilot.predict`: the model's continuous-time prediction and the exact stationary statistics of
+the simulated discrete loop, which separate discretisation from error). A score agrees when it is
+within `tolerance` of the prediction or the prediction is in the CI.
 """
 
 from __future__ import annotations
@@ -15,12 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import mean_ci
 from .errors import SimulationError
-from .pilots import make_pilot
-from .pilots.ocm import OcmPilot, discrete_rms
-from .pilots.structural import StructuralAxesPilot
+from .prediction import Prediction
 from .runner import run_scores
+from .statistics import mean_ci
 from .task import Task
 
 #: run-in long enough for the slowest loop mode's variance deficit to fall below 1 %
@@ -37,43 +35,32 @@ class ScoreCheck:
     mc_high: float
 
     def difference(self, reference: float | None) -> float | None:
-        return None if reference is None else self.mc / reference - 1.0
+        """MC / reference - 1 (None without a reference, or for a reference of zero)."""
+        return None if not reference else self.mc / reference - 1.0
 
     def agrees(self, reference: float | None, tolerance: float) -> bool | None:
         if reference is None:
             return None
-        return abs(self.mc / reference - 1.0) <= tolerance or self.mc_low <= reference <= self.mc_high
+        if self.mc_low <= reference <= self.mc_high:
+            return True
+        return abs(self.mc / reference - 1.0) <= tolerance if reference else self.mc == 0
 
 
 @dataclass(frozen=True)
 class MonteCarloReport:
     pilot: str
+    prediction: Prediction | None
     n_replicas: int
     disturbance: str
     run_in_s: float
     window_s: float
-    slowest_decay_per_s: float | None
     checks: list[ScoreCheck]
     wall_s: float
     chunks: int
 
-
-def predictions(task: Task, pilot) -> tuple[dict[str, float], dict[str, float] | None, float] | None:
-    """(continuous, discrete-loop or None, slowest decay 1/s) RMS predictions for pilots that have them:
-    the OCM's covariance solution and its exact discrete loop; the structural pilot's switch-averaged
-    frequency-domain statistics (Hess's approximation; a real switch has no exact discrete statistics)
-    and the decay of its error-tracking loop."""
-    def with_scores(var):
-        return {sc.name: float(np.sqrt(sum(var[s] for s in sc.signals))) for sc in task.scores}
-
-    if isinstance(pilot, OcmPilot):
-        disc, decay = discrete_rms(task, pilot)
-        return (with_scores({k: v**2 for k, v in pilot.solution.output_rms().items()}),
-                with_scores({k: v**2 for k, v in disc.items()}), decay)
-    if isinstance(pilot, StructuralAxesPilot):
-        decay = -pilot.growth_rates[(0,) * len(pilot.axes)]
-        return with_scores(pilot.prediction.variance), None, decay
-    return None
+    @property
+    def slowest_decay_per_s(self) -> float | None:
+        return None if self.prediction is None else self.prediction.slowest_decay_per_s
 
 
 def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
@@ -81,9 +68,9 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
                chunks: int = 1) -> MonteCarloReport:
     if n_replicas < 2:
         raise SimulationError("a Monte Carlo check needs at least 2 replicas")
-    pilot = make_pilot(pilot_name, task)
-    pred = predictions(task, pilot)
-    decay = None if pred is None else pred[2]
+    pilot = task.make_pilot(pilot_name)
+    pred = pilot.predict(task.plant)
+    decay = None if pred is None else pred.slowest_decay_per_s
     if run_in_s is None:
         run_in_s = task.run_in_s
         if decay is not None:
@@ -91,17 +78,15 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
         run_in_s = float(np.ceil(run_in_s / task.dt_s) * task.dt_s)
     window = task.measurement_s if window_s is None else window_s
     long = dataclasses.replace(task, run_in_s=run_in_s)
-    scores, wall = run_scores(long, pilot_name, n_replicas=n_replicas, seed=seed,
-                              duration_s=run_in_s + window, chunks=chunks)
+    scores, wall = run_scores(long, pilot, n_replicas=n_replicas, seed=seed, duration_s=run_in_s + window, chunks=chunks)
     checks = []
     for name, rms in scores.items():
         est = mean_ci(rms**2)
         lo, hi = est.interval()
         checks.append(ScoreCheck(
             name,
-            None if pred is None else pred[0][name],
-            None if pred is None or pred[1] is None else pred[1][name],
+            None if pred is None else pred.rms(name),
+            None if pred is None else pred.rms(name, "discrete"),
             float(np.sqrt(est.mean)), float(np.sqrt(max(lo, 0.0))), float(np.sqrt(hi)),
         ))
-    return MonteCarloReport(pilot_name, n_replicas, task.disturbance.kind, run_in_s, window, decay,
-                            checks, wall, chunks)
+    return MonteCarloReport(pilot_name, pred, n_replicas, task.disturbance.kind, run_in_s, window, checks, wall, chunks)

@@ -1,8 +1,8 @@
-"""Seeded white-noise samples, one (n_replicas, k) array per tick, drawn ahead on a worker thread.
+"""Seeded white-noise samples for a block, one (n_replicas, width) array per tick.
 
-numpy's generators release the GIL while they fill an array, so drawing blocks of ticks on a
-second thread overlaps random-number generation with the loop. The values are those of
-``rng.standard_normal((n_ticks, n_replicas, k))`` read tick by tick: the block size and the
+numpy's generators release the GIL while they fill an array, so drawing blocks of ticks on a worker
+thread overlaps random-number generation with the loop. The values are those of
+``rng.standard_normal((n_ticks, n_replicas, width))`` read tick by tick: the block size and the
 thread change nothing but the wall time.
 """
 
@@ -13,27 +13,54 @@ import threading
 
 import numpy as np
 
-
-#: draw ahead on a worker thread (off when every core already runs a loop, e.g. parallel chunks)
+#: draw ahead on a worker thread; parallel batch processes, which already fill every core, turn it off
 THREADED = True
 
 
-class NoiseStream:
-    def __init__(self, rng: np.random.Generator, shape: tuple[int, int], block_ticks: int = 64, depth: int = 3):
-        self._rng = rng
-        self._shape = shape
-        self._block = block_ticks
-        self._queue: queue.Queue = queue.Queue(maxsize=depth)
-        self._stop = threading.Event()
-        self._current = np.zeros((0, *shape))
+#: ticks drawn at once: many on a worker thread (fewer hand-overs), few inline (a block stays in cache)
+BLOCK_TICKS = {True: 64, False: 8}
+
+
+class NoiseSource:
+    """The noise of one block over its runs: `reset` starts a stream (closing the last), `close` ends it."""
+
+    def __init__(self, width: int, queue_depth: int = 3):
+        self.width, self._depth = width, queue_depth
+        self._stream: _Stream | None = None
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        self.close()
+        self._stream = _Stream(rng, (BLOCK_TICKS[THREADED], n_replicas, self.width), self._depth)
+        self.next = self._stream.next  # bound straight to the stream: the hot path has no extra call
+
+    def next(self) -> np.ndarray:
+        """The next tick's sample, (n_replicas, width)."""
+        raise RuntimeError("NoiseSource.next before reset")
+
+    def close(self) -> None:
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
+            del self.next
+
+    def __getstate__(self) -> dict:  # a designed block is shipped to batch processes between runs
+        return {k: v for k, v in self.__dict__.items() if k not in ("_stream", "next")} | {"_stream": None}
+
+
+class _Stream:
+    def __init__(self, rng: np.random.Generator, block_shape: tuple[int, int, int], depth: int):
+        self._rng, self._shape = rng, block_shape
+        self._current = np.zeros((0, *block_shape[1:]))
         self._i = 0
         self._threaded = THREADED
         if self._threaded:
+            self._queue: queue.Queue = queue.Queue(maxsize=depth)
+            self._stop = threading.Event()
             threading.Thread(target=self._produce, daemon=True).start()
 
     def _produce(self) -> None:
         while not self._stop.is_set():
-            block = self._rng.standard_normal((self._block, *self._shape))
+            block = self._rng.standard_normal(self._shape)
             while not self._stop.is_set():
                 try:
                     self._queue.put(block, timeout=0.1)
@@ -43,14 +70,12 @@ class NoiseStream:
 
     def next(self) -> np.ndarray:
         if self._i == len(self._current):
-            if self._threaded:
-                self._current = self._queue.get()
-            else:
-                self._current = self._rng.standard_normal((self._block, *self._shape))
+            self._current = self._queue.get() if self._threaded else self._rng.standard_normal(self._shape)
             self._i = 0
         sample = self._current[self._i]
         self._i += 1
         return sample
 
     def close(self) -> None:
-        self._stop.set()
+        if self._threaded:
+            self._stop.set()

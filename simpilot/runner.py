@@ -1,7 +1,8 @@
-"""One run of a task: the loop with its score and log sinks, and the log's lifecycle.
+"""One run of a task: its blocks in the loop with the score and log sinks, and the log's lifecycle;
+batches of replicas split into seeded chunks run in parallel processes.
 
-A completed or Ctrl-C-interrupted run leaves a finalised MCAP whose metadata says which;
-any error removes the unfinished log.
+A completed or Ctrl-C-interrupted run leaves a finalised MCAP whose metadata says which; any error
+removes the unfinished log.
 """
 
 from __future__ import annotations
@@ -16,18 +17,18 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from . import __version__, noise
-from .analysis import ScoreAccumulator
-from .disturbance import SumOfSines
+from .blocks import Pilot
 from .errors import SimulationError
-from .log import McapLog
 from .loop import Loop, RunResult
-from .pilots import make_pilot
+from .sinks.mcap_log import McapLog
+from .sinks.scores import ScoreAccumulator
 from .task import Task
 
 _PACKAGES = ("numpy", "scipy", "mcap", "mcap-protobuf-support", "protobuf")
+#: how the run's generator is split among the blocks
+RNG = "numpy.random.default_rng(seed).spawn(3) -> (disturbance, pilot, vehicle)"
 
 
 def versions() -> dict[str, str]:
@@ -49,62 +50,43 @@ class RunOutcome:
     wall_s: float
 
 
-def run_metadata(task: Task, loop: Loop, pilot: str, seed: int, n_replicas: int, duration_s: float) -> dict[str, str]:
+def run_metadata(task: Task, loop: Loop, seed: int, n_replicas: int, duration_s: float) -> dict[str, str]:
     """Everything needed to reproduce the run (no wall-clock time: same seed, same bytes)."""
-    d = task.disturbance
-    meta = {
+    filt = task.disturbance.filter_path
+    return {
         "task_path": str(task.path),
         "task_toml": task.text,
-        "aircraft_path": str(task.aircraft.path),
-        "aircraft_toml": task.aircraft.text,
-        "pilot": pilot,
+        "aircraft_path": str(task.vehicle_path),
+        "aircraft_toml": task.vehicle_path.read_text(encoding="utf-8"),
+        "disturbance_filter_path": str(filt),
+        "disturbance_filter_toml": filt.read_text(encoding="utf-8"),
+        "pilot": loop.pilot.name,
         "seed": str(seed),
-        "rng": "numpy.random.default_rng(seed).spawn(2) -> (disturbance, pilot)",
+        "rng": RNG,
         "dt_s": repr(task.dt_s),
         "n_replicas": str(n_replicas),
         "duration_s": repr(duration_s),
         "run_in_s": repr(task.run_in_s),
-        "disturbance": d.kind,
-        "signal_units": json.dumps(dict(zip(task.signal_names, task.signal_units))),
+        "disturbance": task.disturbance.kind,
+        "signal_units": json.dumps(loop.signals.units),
         "versions": json.dumps(versions(), sort_keys=True),
+        "vehicle_parameters": json.dumps(loop.vehicle.parameters(), sort_keys=True),
+        "disturbance_parameters": json.dumps(loop.disturbance.parameters(), sort_keys=True),
+        "pilot_parameters": json.dumps(loop.pilot.parameters(), sort_keys=True),
     }
-    if hasattr(loop.pilot, "parameters"):  # parameters the pilot derived rather than read from the task
-        meta["pilot_parameters"] = json.dumps(loop.pilot.parameters(), sort_keys=True)
-    if isinstance(loop.disturbance, SumOfSines):
-        s = task.sines
-        meta["sines"] = json.dumps({
-            "harmonics": s.harmonics.tolist(),
-            "omega_rad_s": s.omega_rad_s.tolist(),
-            "amplitude": s.amplitude.tolist(),
-            "period_s": s.period_s,
-            "phases_rad": loop.disturbance.phases.tolist(),
-        })
-    return meta
 
 
-def run(
-    task: Task,
-    pilot: str,
-    *,
-    n_replicas: int = 1,
-    seed: int = 0,
-    duration_s: float | None = None,
-    realtime: bool = False,
-    log_path: str | Path | None = None,
-) -> RunOutcome:
+def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.SeedSequence = 0,
+        duration_s: float | None = None, realtime: bool = False, log_path: str | Path | None = None) -> RunOutcome:
     duration = task.duration_s if duration_s is None else duration_s
     if not duration > task.run_in_s:
         raise SimulationError(
             f"duration {duration:g} s must exceed the task's run-in of {task.run_in_s:g} s "
             "(scores are taken after it)"
         )
-    loop = Loop(task, make_pilot(pilot, task))
-    start_tick = int(round(task.run_in_s / task.dt_s))
-    scores = ScoreAccumulator(task, start_tick)
-    log = None
-    if log_path is not None:
-        # the metadata (which holds the phases drawn at reset) is written when the log is finished
-        log = McapLog(log_path, task.signal_names, task.dt_s, n_replicas)
+    loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
+    scores = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
+    log = None if log_path is None else McapLog(log_path)
     sinks = (scores,) if log is None else (scores, log)
     t0 = time.perf_counter()
     try:
@@ -116,39 +98,44 @@ def run(
     wall = time.perf_counter() - t0
     path = None
     if log is not None:
-        meta = run_metadata(task, loop, pilot, seed, n_replicas, duration)
+        # the metadata holds what the blocks drew at reset (the sines' phases)
+        meta = run_metadata(task, loop, seed, n_replicas, duration)
         if result.timing is not None:
             meta["realtime"] = result.timing.summary()
         path = log.finish(result.status, meta, None if result.timing is None else result.timing.lateness_s)
-    window = (task.run_in_s, result.time_s)
-    return RunOutcome(result, scores.results(task), window, path, wall)
+    return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall)
 
 
-def _chunk_scores(task: Task, pilot: str, n_replicas: int, seed: np.random.SeedSequence,
-                  duration_s: float, blas_threads: int | None = None) -> dict[str, np.ndarray]:
-    if blas_threads is not None:  # a parallel chunk: one BLAS thread, noise drawn inline
+def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.SeedSequence,
+                  duration_s: float, parallel: bool) -> dict[str, np.ndarray]:
+    if parallel:  # every core already runs a chunk: noise is drawn inline
         noise.THREADED = False
-    with threadpool_limits(blas_threads):
-        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
+    out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
     if out.result.status != "completed":
         raise SimulationError("a Monte Carlo chunk was interrupted")
     return out.scores
 
 
-def run_scores(task: Task, pilot: str, *, n_replicas: int, seed: int, duration_s: float,
+def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,
                chunks: int = 1) -> tuple[dict[str, np.ndarray], float]:
     """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in
     parallel processes (chunk i seeded by SeedSequence(seed).spawn(chunks)[i]; one chunk runs
     in this process with the plain seed). Results depend on (seed, chunks) only."""
     t0 = time.perf_counter()
     if chunks <= 1:
-        scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s)
+        scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s, parallel=False)
         return scores, time.perf_counter() - t0
     chunks = min(chunks, n_replicas)
     sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
     seeds = np.random.SeedSequence(seed).spawn(chunks)
-    with ProcessPoolExecutor(chunks, mp_context=multiprocessing.get_context("fork")) as pool:
-        parts = list(pool.map(_chunk_scores, [task] * chunks, [pilot] * chunks, sizes, seeds,
-                              [duration_s] * chunks, [1] * chunks))
+    # the other chunks in worker processes, the first one here meanwhile
+    with ProcessPoolExecutor(chunks - 1, mp_context=multiprocessing.get_context("fork")) as pool:
+        others = pool.map(_chunk_scores, [task] * (chunks - 1), [pilot] * (chunks - 1), sizes[1:], seeds[1:],
+                          [duration_s] * (chunks - 1), [True] * (chunks - 1))
+        threaded, noise.THREADED = noise.THREADED, False
+        try:
+            parts = [_chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, parallel=False)] + list(others)
+        finally:
+            noise.THREADED = threaded
     scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return scores, time.perf_counter() - t0

@@ -1,4 +1,10 @@
-"""Task TOML -> `Task`: vehicle, disturbance, displays, controls, scores and pilot parameters."""
+"""Task TOML -> `Task`: what is flown, how it is disturbed, what the pilot sees and flies, what is scored.
+
+A task file names a vehicle file and a disturbance filter file, declares derived signals, the
+displays a pilot may perceive, the controls it flies, the scored signals and each pilot's
+parameters. `Task` builds the blocks, the signal map and the design plant from them; nothing else
+in simpilot reads a task file.
+"""
 
 from __future__ import annotations
 
@@ -6,34 +12,28 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-import numpy as np
-
+from .blocks import Disturbance, Pilot, Vehicle
 from .config import Section, read_toml
-from .disturbance import FilteredNoise, ShapingFilter, SinesDesign, SumOfSines, design_sines, state_amplitudes
+from .disturbances import KINDS as DISTURBANCE_KINDS
+from .disturbances import ShapingFilter, SinesDesign, design_sines, make_disturbance
 from .errors import ConfigError
-from .vehicles import Aircraft, load_aircraft
-
-DISTURBANCE_KINDS = ("sum_of_sines", "filtered_noise")
+from .linear.model_file import ModelFile, load_model_file
+from .pilots import make_pilot
+from .pilots.context import PilotContext
+from .plant import DesignPlant
+from .signals import Derived, Signal, SignalMap
+from .vehicles import load_vehicle
 
 
 @dataclass(frozen=True)
 class DisturbanceSpec:
     kind: str
-    states: tuple[str, ...]
-    noise: str
-    output: str
-    intensity: float
+    filter_path: Path
+    output: str             # the filter output a sum of sines reproduces
+    intensity: float        # of the white noise into the filter
     n_sines: int
     period_s: float
     band_power_fraction: float
-
-
-@dataclass(frozen=True)
-class ScoreSpec:
-    """RMS over the window; several signals combine as sqrt(sum of mean squares)."""
-
-    name: str
-    signals: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -41,165 +41,120 @@ class Task:
     name: str
     path: Path
     text: str
-    aircraft: Aircraft
+    vehicle_path: Path
     dt_s: float
     run_in_s: float
     measurement_s: float
     disturbance: DisturbanceSpec
+    derived: tuple[Derived, ...]
     displays: tuple[str, ...]
     controls: tuple[str, ...]
-    scores: tuple[ScoreSpec, ...]
+    scores: tuple[str, ...]   # signals whose RMS over the measurement window is scored
     pilots: Section
 
     @property
     def duration_s(self) -> float:
         return self.run_in_s + self.measurement_s
 
-    @property
-    def signal_names(self) -> list[str]:
-        """Everything the loop can log or score: vehicle outputs, then its inputs."""
-        m = self.aircraft.model
-        return m.output_names + m.input_names
-
-    @property
-    def signal_units(self) -> list[str]:
-        m = self.aircraft.model
-        return [s.unit for s in m.outputs] + [s.unit for s in m.inputs]
-
     @cached_property
-    def disturbance_index(self) -> np.ndarray:
-        return np.array(self.aircraft.model.state_index(list(self.disturbance.states), "disturbance state"), dtype=int)
-
-    @cached_property
-    def vehicle_index(self) -> np.ndarray:
-        d = set(self.disturbance_index.tolist())
-        return np.array([i for i in range(len(self.aircraft.model.states)) if i not in d], dtype=int)
+    def filter_file(self) -> ModelFile:
+        return load_model_file(self.disturbance.filter_path, has_controls=False, has_noise=True)
 
     @cached_property
     def shaping_filter(self) -> ShapingFilter:
-        m = self.aircraft.model
-        d = self.disturbance_index
-        w = [s.name for s in m.noises].index(self.disturbance.noise)
-        out = m.output_index([self.disturbance.output], "disturbance output")[0]
-        return ShapingFilter(
-            A=m.A[np.ix_(d, d)],
-            E=m.E[np.ix_(d, [w])],
-            c=m.C[out, d],
-            intensity=self.disturbance.intensity,
-        )
+        try:
+            return ShapingFilter(self.filter_file.model, self.disturbance.intensity, self.disturbance.output)
+        except ConfigError as exc:
+            raise ConfigError(f"{self.disturbance.filter_path}: {exc}") from None
 
     @cached_property
     def sines(self) -> SinesDesign:
-        s = self.disturbance
-        return design_sines(self.shaping_filter, s.n_sines, s.period_s, s.band_power_fraction)
+        d = self.disturbance
+        return design_sines(self.shaping_filter, d.n_sines, d.period_s, d.band_power_fraction)
 
     @cached_property
-    def sine_state_amplitudes(self) -> np.ndarray:
-        return state_amplitudes(self.shaping_filter, self.sines)
+    def signals(self) -> SignalMap:
+        vehicle, disturbance = self.make_vehicle(), self.make_disturbance()
+        try:
+            return SignalMap(vehicle.output_signals, disturbance.output_signals, vehicle.input_signals, self.derived)
+        except ConfigError as exc:
+            raise ConfigError(f"{self.path}: {exc}") from None
 
-    def make_disturbance(self) -> SumOfSines | FilteredNoise:
-        if self.disturbance.kind == "sum_of_sines":
-            return SumOfSines(self.shaping_filter, self.sines, self.dt_s)
-        return FilteredNoise(self.shaping_filter, self.dt_s)
+    @cached_property
+    def plant(self) -> DesignPlant:
+        """The design plant the pilots are designed on."""
+        return DesignPlant(self.make_vehicle().design_model(), self.make_disturbance().design_model(),
+                           self.signals, self.controls)
+
+    @property
+    def context(self) -> PilotContext:
+        return PilotContext(self.displays, self.controls)
+
+    def make_vehicle(self) -> Vehicle:
+        return load_vehicle(self.vehicle_path, self.dt_s)
+
+    def make_disturbance(self) -> Disturbance:
+        sines = self.sines if self.disturbance.kind == "sum_of_sines" else None
+        return make_disturbance(self.disturbance.kind, self.shaping_filter, sines, self.dt_s)
+
+    def make_pilot(self, name: str, variant: str | None = None) -> Pilot:
+        return make_pilot(name, self.pilots, self.context, self.plant, self.dt_s, variant)
 
 
 def load_task(path: str | Path, disturbance_kind: str | None = None) -> Task:
-    """Read a task file and its vehicle; `disturbance_kind` overrides the file's choice."""
+    """Read a task file and check every name in it; `disturbance_kind` overrides the file's choice."""
     root, text = read_toml(path)
     t = root.section("task")
-    aircraft = load_aircraft(t.path("vehicle"))
-    model = aircraft.model
-    dt = t.number("dt_s", positive=True)
     dsec = root.section("disturbance")
     kind = disturbance_kind or dsec.choice("kind", DISTURBANCE_KINDS)
     if kind not in DISTURBANCE_KINDS:
         raise ConfigError(f"unknown disturbance kind {kind!r}; known: {', '.join(DISTURBANCE_KINDS)}")
-    noise = dsec.string("noise")
-    if noise not in [s.name for s in model.noises]:
-        raise ConfigError(f"{dsec.where}: unknown noise input {noise!r} of the vehicle")
-    _known(dsec, "states", model.state_names, "disturbance state")
-    if dsec.string("output") not in model.output_names:
-        raise ConfigError(f"{dsec.where}: unknown disturbance output {dsec.string('output')!r}")
     dist = DisturbanceSpec(
         kind=kind,
-        states=tuple(dsec.strings("states")),
-        noise=noise,
+        filter_path=dsec.path("filter"),
         output=dsec.string("output"),
         intensity=dsec.number("intensity", positive=True),
         n_sines=dsec.integer("n_sines", minimum=1),
         period_s=dsec.number("period_s", positive=True),
         band_power_fraction=dsec.number("band_power_fraction", positive=True),
     )
-    dsec_displays, csec = root.section("displays"), root.section("controls")
-    displays = _known(dsec_displays, "names", model.output_names, "display")
-    controls = _known(csec, "names", model.input_names, "control")
-    scores = [
-        ScoreSpec(sec.string("name"), _known(sec, "signals", model.output_names + model.input_names, "signal"))
-        for sec in root.sections("scores")
-    ]
     task = Task(
         name=t.string("name"),
         path=Path(path),
         text=text,
-        aircraft=aircraft,
-        dt_s=dt,
+        vehicle_path=t.path("vehicle"),
+        dt_s=t.number("dt_s", positive=True),
         run_in_s=t.number("run_in_s", nonnegative=True),
         measurement_s=t.number("measurement_s", positive=True),
         disturbance=dist,
-        displays=displays,
-        controls=controls,
-        scores=tuple(scores),
+        derived=tuple(_derived(sec) for sec in root.sections("signals")),
+        displays=tuple(root.section("displays").strings("names")),
+        controls=tuple(root.section("controls").strings("names")),
+        scores=tuple(root.section("scores").strings("signals")),
         pilots=root.section("pilots", default_empty=True),
     )
-    _check_partition(task, root.where)
+    signals = task.signals
+    for what, names, where in (("display", task.displays, "displays"), ("scored signal", task.scores, "scores")):
+        try:
+            signals.check(names, what)
+        except ConfigError as exc:
+            raise ConfigError(f"{root.where}.{where}: {exc}") from None
+    inputs = [s.name for s in signals.controls]
+    bad = [c for c in task.controls if c not in inputs]
+    if bad:
+        raise ConfigError(f"{root.where}.controls: unknown control {', '.join(map(repr, bad))}; "
+                          f"the vehicle's inputs: {', '.join(inputs)}")
+    task.shaping_filter  # noqa: B018 (checks the filter and its output now, not at the first run)
     return task
 
 
-def pilot_axes(task: Task, pilot: str) -> list[tuple[Section, str, str]]:
-    """The [[pilots.<pilot>.axes]] of a task as (section, display, control): each names one of the
-    task's displays and controls, there is at least one, and no control is driven twice."""
-    sec = task.pilots.section(pilot)
-    axes = []
-    for a in sec.sections("axes"):
-        display, control = a.string("display"), a.string("control")
-        if display not in task.displays:
-            raise ConfigError(f"{a.where}: display {display!r} is not one of the task's displays")
-        if control not in task.controls:
-            raise ConfigError(f"{a.where}: control {control!r} is not one of the task's controls")
-        axes.append((a, display, control))
-    if not axes:
-        raise ConfigError(f"{sec.where}: no [[pilots.{pilot}.axes]]")
-    if len({c for _, _, c in axes}) != len(axes):
-        raise ConfigError(f"{sec.where}: two axes drive the same control")
-    return axes
-
-
-def _known(sec: Section, key: str, known: list[str], what: str) -> tuple[str, ...]:
-    names = sec.strings(key)
-    bad = [n for n in names if n not in known]
-    if bad:
-        raise ConfigError(f"{sec.where}: unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(known)}")
-    return tuple(names)
-
-
-def _check_partition(task: Task, where: str) -> None:
-    """The disturbance states must be a self-contained filter the vehicle does not feed back into."""
-    m = task.aircraft.model
-    d, v = task.disturbance_index, task.vehicle_index
-    w = [s.name for s in m.noises].index(task.disturbance.noise)
-    problems = []
-    if np.any(m.A[np.ix_(v, d)]):
-        problems.append("vehicle states depend on disturbance states")
-    if np.any(m.A[np.ix_(d, v)]):
-        problems.append("disturbance states depend on vehicle states")
-    if np.any(m.B[d]):
-        problems.append("controls drive disturbance states")
-    if np.any(m.E[v, w]):
-        problems.append("the disturbance noise drives vehicle states")
-    out = m.output_index([task.disturbance.output])[0]
-    if np.any(m.C[out, v]) or np.any(m.D[out]):
-        problems.append(f"output {task.disturbance.output!r} depends on more than the disturbance states")
-    if np.max(np.linalg.eigvals(m.A[np.ix_(d, d)]).real) >= 0:
-        problems.append("the shaping filter is not stable")
-    if problems:
-        raise ConfigError(f"{where}: [disturbance] cannot be separated: {'; '.join(problems)}")
+def _derived(sec: Section) -> Derived:
+    """A ``[[signals]]`` table: name, unit, description and either ``sum = {signal = coefficient}``
+    or ``root_sum_square = [signals]``."""
+    signal = Signal(sec.string("name"), sec.string("unit"), sec.string("description", ""))
+    if sec.has("sum") == sec.has("root_sum_square"):
+        raise ConfigError(f"{sec.where}: give either 'sum' or 'root_sum_square'")
+    if sec.has("sum"):
+        terms = tuple(sec.section("sum").numbers_except(()).items())
+        return Derived(signal, terms)
+    return Derived(signal, tuple((n, 1.0) for n in sec.strings("root_sum_square")), root_sum_square=True)

@@ -2,17 +2,22 @@ from pathlib import Path
 
 import pytest
 
+from simpilot.linear.model_file import load_model_file
+from simpilot.loop import Loop
+from simpilot.sinks.memory import MemoryRecorder
 from simpilot.task import load_task
-from simpilot.vehicles import load_aircraft
 
 ROOT = Path(__file__).resolve().parents[1]
 TASK = ROOT / "tasks" / "f14_tracking.toml"
 AIRCRAFT = ROOT / "aircraft" / "f14_tracking.toml"
+FILTER = ROOT / "tasks" / "reticle_filter.toml"
+SMALL = ROOT / "tests" / "data" / "integrator_task.toml"
+HESS = ROOT / "tasks" / "hess_table1.toml"
 
 
 @pytest.fixture(scope="session")
 def aircraft():
-    return load_aircraft(AIRCRAFT)
+    return load_model_file(AIRCRAFT)
 
 
 @pytest.fixture(scope="session")
@@ -20,13 +25,48 @@ def task():
     return load_task(TASK)
 
 
+@pytest.fixture(scope="session")
+def small():
+    return load_task(SMALL)
+
+
+_DESIGNED: dict = {}
+
+
+def designed(task, name: str):
+    """The task's pilot `name`, designed once per test session (the F-14 structural pilot takes seconds);
+    every run resets it."""
+    key = (task.path, task.disturbance, task.dt_s, name)
+    if key not in _DESIGNED:
+        _DESIGNED[key] = task.make_pilot(name)
+    return _DESIGNED[key]
+
+
+def make_loop(task, pilot) -> Loop:
+    """The task's vehicle and disturbance closed by `pilot` (a block, or the name of one of the task's pilots)."""
+    if isinstance(pilot, str):
+        pilot = designed(task, pilot)
+    return Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
+
+
+def record(task, pilot="crossover", n=3, seed=0, duration=5.0, **kw):
+    """(loop, result, recorder) of a run keeping every signal."""
+    loop = make_loop(task, pilot)
+    rec = MemoryRecorder()
+    result = loop.run(n_replicas=n, seed=seed, duration_s=duration, sinks=(rec,), **kw)
+    return loop, result, rec
+
+
 def write_variant(tmp_path: Path, source: Path, old: str, new: str, name: str | None = None) -> Path:
-    """A copy of a data file with one text replaced (the original must contain it once)."""
+    """A copy of a data file with one text replaced (the original must contain it once); a task copy
+    keeps pointing at the repository's vehicle and filter files."""
     text = source.read_text()
     assert text.count(old) == 1, f"{old!r} must occur once in {source}"
     text = text.replace(old, new)
     if source == TASK:
         text = text.replace('vehicle = "../aircraft/f14_tracking.toml"', f'vehicle = "{AIRCRAFT}"')
+        text = text.replace('filter = "reticle_filter.toml"', f'filter = "{FILTER}"')
+        text = text.replace('table = "hess_table1.toml"', f'table = "{HESS}"')
     out = tmp_path / (name or source.name)
     out.write_text(text)
     return out

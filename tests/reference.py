@@ -1,9 +1,9 @@
 """Reference outputs of simpilot's commands, for the no-change test (tests/test_reference.py).
 
 Every case runs a command through `simpilot.cli.main` and reads what it printed and, for runs,
-the MCAP log it wrote (`simpilot.log.read_log`), so the same code records the reference and
-checks it. The stored files in tests/data/reference/ were written at commit 7b5dc83 (before the
-block framework) with ``python -m tests.reference``.
+the MCAP log it wrote (`read_log`), so the same code records the reference and checks it. The
+stored files in tests/data/reference/ were written at commit 7b5dc83, before the block framework
+(whose reader was `simpilot.log.read_log`), with ``python -m tests.reference``.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from simpilot.cli import main
-from simpilot.log import read_log
+from simpilot.sinks.mcap_log import read_log
 
 ROOT = Path(__file__).resolve().parents[1]
 F14 = ROOT / "tasks" / "f14_tracking.toml"

@@ -8,8 +8,8 @@ import time
 import pytest
 
 from simpilot.cli import main
-from simpilot.log import read_log
-from tests.conftest import AIRCRAFT, ROOT, TASK, write_variant
+from simpilot.sinks.mcap_log import read_log
+from tests.conftest import AIRCRAFT, FILTER, ROOT, TASK, write_variant
 
 
 def run_cli(capsys, *args):
@@ -38,9 +38,15 @@ def test_run_without_log(capsys, tmp_path, monkeypatch):
 def test_info_shows_eigenvalues_beside_the_printed_ones(capsys):
     code, out, _ = run_cli(capsys, "info", AIRCRAFT)
     assert code == 0
-    assert "-5.5626" in out and "-5.563" in out and "rel" in out
+    assert "14 states, 2 inputs, 0 exogenous inputs, 0 noise inputs, 21 outputs" in out
+    assert "-5.5626           +0j        -5.563           +0j  rel 8.1e-05" in out
+    code, out, _ = run_cli(capsys, "info", FILTER)
+    assert code == 0 and "2 states, 0 inputs, 0 exogenous inputs, 1 noise inputs, 2 outputs" in out
+    assert "-0.25           +0j         -0.25           +0j  rel 0.0e+00" in out
     code, out, _ = run_cli(capsys, "info", TASK)
-    assert code == 0 and "sum of 13 sines" in out and "eigenvalues" in out
+    assert code == 0 and "sum of 13 sines, T_m 81.92 s, total variance 0.9999" in out
+    assert "signal los_deg [deg] = sqrt(sum of squares of mu_error_deg, lambda_deg)" in out
+    assert "signal mu_error_deg [deg] = 1 mu_deg + -1 pipper_deg" in out
 
 
 def one_line_error(capsys, *args):
@@ -66,16 +72,39 @@ def test_missing_file(capsys, tmp_path):
         ("aircraft", "theta = -6.670e-2\nphi = 3.040e1", "theta = -6.670e-2\nphy = 3.040e1", "info",
          "unknown state 'phy' in A row 'w'"),
         ("task", 'kind = "sum_of_sines"', 'kind = "chirp"', "run", "'kind' = 'chirp' is not one of"),
+        ("task", "sum = { mu_deg = 1.0, pipper_deg = -1.0 }", "sum = { mu_deg = 1.0, piper_deg = -1.0 }", "run",
+         "derived signal 'mu_error_deg': unknown signal 'piper_deg' (a term must be declared before it)"),
+        ("task", 'root_sum_square = ["mu_error_deg", "lambda_deg"]',
+         'root_sum_square = ["mu_error_deg", "lambda_deg"]\nsum = { mu_deg = 1.0 }', "run",
+         "signals[2]: give either 'sum' or 'root_sum_square'"),
+        ("task", 'signals = ["mu_error_deg", "lambda_deg", "los_deg"', 'signals = ["mu_error_deg", "lambda_deg", "los"',
+         "run", "unknown scored signal 'los'"),
+        ("task", 'names = ["delta_ep_in", "delta_ap_in"]', 'names = ["delta_ep_in", "delta_rp_in"]', "run",
+         "unknown control 'delta_rp_in'; the vehicle's inputs: delta_ep_in, delta_ap_in"),
+        ("task", 'output = "pipper_deg"', 'output = "pipper"', "run", "unknown filter output 'pipper'"),
+        ("filter", "pip2 = -0.5", "pip2 = 0.5", "run", "the shaping filter is not stable"),
+        ("aircraft", "[[inputs]]\nname = \"delta_ep_in\"", "[[noises]]\nname = \"gust\"\nunit = \"1\"\n[[inputs]]\nname = \"delta_ep_in\"",
+         "run", "a vehicle has no white-noise [[noises]]"),
     ],
 )
 def test_bad_files(capsys, tmp_path, source, old, new, command, expected):
-    path = write_variant(tmp_path, TASK if source == "task" else AIRCRAFT, old, new)
+    paths = {"task": TASK, "aircraft": AIRCRAFT, "filter": FILTER}
+    path = write_variant(tmp_path, paths[source], old, new)
+    if source != "task":  # fly the repository's task with the broken file
+        task_text = TASK.read_text().replace('vehicle = "../aircraft/f14_tracking.toml"', f'vehicle = "{AIRCRAFT}"')
+        task_text = task_text.replace('filter = "reticle_filter.toml"', f'filter = "{FILTER}"')
+        task_text = task_text.replace(str(paths[source]), str(path))
+        (tmp_path / "task.toml").write_text(task_text)
+        path = path if command == "info" else tmp_path / "task.toml"
     assert expected in one_line_error(capsys, command, path)
 
 
 def test_bad_run_arguments(capsys):
-    assert "replicas" in one_line_error(capsys, "run", TASK, "--replicas", 0)
-    assert "run-in" in one_line_error(capsys, "run", TASK, "--duration", 5)
+    assert one_line_error(capsys, "run", TASK, "--replicas", 0) == "simpilot: error: --replicas must be >= 1, got 0"
+    assert one_line_error(capsys, "run", TASK, "--duration", 5) == (
+        "simpilot: error: duration 5 s must exceed the task's run-in of 20 s (scores are taken after it)")
+    assert one_line_error(capsys, "predict", TASK, "--pilot", "crossover", "--variant", "motion") == (
+        "simpilot: error: pilot 'crossover' has no variants (asked for 'motion')")
 
 
 def test_ctrl_c_leaves_a_finalised_log(tmp_path):

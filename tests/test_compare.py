@@ -33,17 +33,30 @@ def test_f14_sensitivity_writes_plots_and_tables(tmp_path, capsys):
 
 
 def test_hess_comparison_writes_bode_plots_and_table(tmp_path):
-    """A shortened experiment (2 runs, 20.48 s window) through the real command."""
+    """The real command on a smaller case: two Table 1 rows (K/s, and K/s(s-1), whose element gain is
+    found automatically and whose error-rate loop no gain stabilises), 2 runs of a 20.48 s window."""
+    import re
+
     text = (TASK.parent / "hess_table1.toml").read_text()
-    short = text.replace("period_s = 40.96", "period_s = 20.48").replace("runs_per_case = 8", "runs_per_case = 2")
-    assert short != text
+    head, *cases = re.split(r"(?m)^\[\[cases\]\]\n", text)
+    keep = [c for c in cases if c.startswith('name = "K/s"\n') or c.startswith('name = "K/s(s-1)"\n')]
+    assert len(keep) == 2
+    experiment = cases[-1][cases[-1].index("# The simulated experiment"):]
+    short = head + "".join("[[cases]]\n" + c for c in keep) + experiment
+    short = short.replace("period_s = 40.96", "period_s = 20.48").replace("runs_per_case = 8", "runs_per_case = 2")
     data = tmp_path / "hess_table1.toml"
     data.write_text(short)
     out = tmp_path / "hess"
     assert main(["compare", "hess", "--task", str(data), "--out", str(out)]) == 0
-    md = (out / "hess.md").read_text()
-    for case in ("| K |", "| K/s |", "| K/s^2 |", "| K/s(s-1) |", "| K/s peripheral |"):
-        assert case in md
-    assert len(list(out.glob("hess_*.png"))) >= 5
+    md = (out / "hess.md").read_text().splitlines()
+    ks = next(line for line in md if line.startswith("| K/s |")).split(" | ")
+    unstable = next(line for line in md if line.startswith("| K/s(s-1) |")).split(" | ")
+    # critical K_edot / Table K_edot under the reading used (seed 003's K_edot sits at the stability limit),
+    # and the gain centring the error loop of K/s(s-1) in its stable range 1.07 < K < 1.46
+    assert ks[4] == "0.968" and ks[1] == "1"
+    assert unstable[4] == "none" and unstable[1] == "1.25" and unstable[5].count("none") == 5
+    assert sorted(p.name for p in out.glob("hess_*.png")) == ["hess_K_s.png", "hess_K_s_s_1.png"]
     rows = list(csv.DictReader(open(out / "hess.csv")))
+    assert {r["case"] for r in rows} == {"K/s", "K/s(s-1)"}
+    assert sum(r["quantity"] == "describing_function" for r in rows) == 2 * 12  # the 12 forcing harmonics
     assert {r["quantity"] for r in rows} == {"describing_function", "remnant_error_injected"}

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from simpilot.disturbance import FilteredNoise, SumOfSines, design_sines
+from simpilot.disturbances import FilteredNoise, SumOfSines, design_sines
+from simpilot.errors import ConfigError
 
 
 def band_power_closed_form(lo, hi, k=0.433**2, a=0.25, b=0.5):
@@ -32,21 +33,30 @@ def test_sines_power_matches_filter(task):
     assert s.variance == pytest.approx(task.shaping_filter.variance(), rel=1e-9)
 
 
-def test_sum_of_sines_states_are_consistent(task):
-    """pipper(t) = sum a sin(w t + phi) exactly; the states satisfy the filter's own
-    equation pip2' = pip1 - 0.5 pip2 and the window variance equals the design."""
+def run_outputs(dist, rng, n, ticks):
+    dist.reset(rng, n)
+    out = []
+    for _ in range(ticks):
+        out.append(dist.outputs().copy())
+        dist.advance()
+    return np.array(out)  # (ticks, replicas, outputs)
+
+
+def test_sum_of_sines_outputs_are_consistent(task):
+    """pipper(t) = sum a sin(w t + phi) exactly; the filter's other output, the pipper rate
+    pip1 - 0.5 pip2, is its derivative; the window variance equals the design."""
     s, dt = task.sines, task.dt_s
     dist = SumOfSines(task.shaping_filter, s, dt)
-    rng = np.random.default_rng(5)
-    x = [dist.reset(rng, 2)]
-    x += [dist.step() for _ in range(8191)]
-    x = np.array(x)  # (ticks, replicas, 2)
+    assert [o.name for o in dist.output_signals] == ["pipper_deg", "pipper_rate_deg_s"]
+    y = run_outputs(dist, np.random.default_rng(5), 2, 8192)
     t = np.arange(8192) * dt
     pipper = np.sin(t[:, None] * s.omega_rad_s + dist.phases[0]) @ s.amplitude
-    np.testing.assert_allclose(x[:, 0, 1], pipper, atol=1e-12)
+    np.testing.assert_allclose(y[:, 0, 0], pipper, atol=1e-12)
     rate = np.cos(t[:, None] * s.omega_rad_s + dist.phases[0]) @ (s.amplitude * s.omega_rad_s)
-    np.testing.assert_allclose(x[:, 0, 0] - 0.5 * x[:, 0, 1], rate, atol=1e-12)
-    assert np.mean(x[:, :, 1] ** 2, axis=0) == pytest.approx([s.variance] * 2, rel=1e-10)
+    np.testing.assert_allclose(y[:, 0, 1], rate, atol=1e-12)
+    assert np.mean(y[:, :, 0] ** 2, axis=0) == pytest.approx([s.variance] * 2, rel=1e-10)
+    dist.observe(["pipper_rate_deg_s"])
+    np.testing.assert_array_equal(run_outputs(dist, np.random.default_rng(5), 2, 50)[:, :, 0], y[:50, :, 1])
 
 
 def test_sum_of_sines_phases_follow_the_seed(task):
@@ -67,19 +77,16 @@ def test_filtered_noise_is_stationary_with_the_filter_variance(task):
 
     n = 4000
     dist = FilteredNoise(task.shaping_filter, task.dt_s)
-    x0 = dist.reset(np.random.default_rng(3), n)[:, 1].copy()
-    for _ in range(3000):
-        x = dist.step()
+    y = run_outputs(dist, np.random.default_rng(3), n, 3001)
+    dist.close()
     var = task.shaping_filter.variance()
     lo, hi = stats.chi2.ppf([0.0005, 0.9995], n - 1) / (n - 1)
-    for sample in (x0, x[:, 1]):
+    for sample in (y[0, :, 0], y[-1, :, 0]):
         assert lo * var < sample.var(ddof=1) < hi * var
 
 
 def test_design_rejects_bad_parameters(task):
-    from simpilot.errors import ConfigError
-
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match="n_sines must be >= 1, got 0"):
         design_sines(task.shaping_filter, 0, 81.92, 0.99)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=r"band_power_fraction must be in \(0, 1\), got 1.5"):
         design_sines(task.shaping_filter, 13, 81.92, 1.5)

@@ -1,34 +1,37 @@
-"""The Optimal Control Model: solver properties, frequency-domain consistency, failures, and
-the time-domain pilot against the predictions (Monte Carlo)."""
+"""The Optimal Control Model: solver properties, frequency-domain consistency, failures, the exact
+discrete system of the time-domain pilot, and the pilot against the predictions (Monte Carlo)."""
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import signal
 from scipy.special import erfc
 
+from simpilot.errors import ConfigError
 from simpilot.montecarlo import montecarlo
-from simpilot.pilots.ocm import OcmPilot, discrete_rms
-from simpilot.pilots.ocm_solver import OcmError, optimal_attention, read_parameters, solve
-from simpilot.task import load_task
+from simpilot.pilots.ocm.block import OcmPilot
+from simpilot.pilots.ocm.reading import read_parameters
+from simpilot.pilots.ocm.solver import OcmError, optimal_attention, solve
+from tests.conftest import SMALL
 
-SMALL = Path(__file__).parent / "data" / "integrator_task.toml"
+
+def params_of(task, variant=None):
+    return read_parameters(task.pilots.section("ocm"), task.context, variant)
 
 
-@pytest.fixture(scope="module")
-def small():
-    return load_task(SMALL)
+def solve_task(task, params=None, **kw):
+    return solve(task.plant.model, task.plant.noise_intensity, params or params_of(task), **kw)
 
 
 @pytest.fixture(scope="module")
 def small_solution(small):
-    return solve(small.aircraft.model, read_parameters(small))
+    return solve_task(small)
 
 
 @pytest.fixture(scope="module")
 def f14_solution(task):
-    return solve(task.aircraft.model, read_parameters(task))
+    return solve_task(task)
 
 
 def test_motor_time_constants_are_met(f14_solution, small_solution):
@@ -67,45 +70,57 @@ def test_covariance_matches_the_frequency_domain(small, small_solution):
 
 def test_describing_function_is_crossover_like(small_solution):
     """Y_p Y_c ~ omega_c e^{-j omega tau_e} / (j omega) for a K/s element: near crossover the
-    open loop falls at -20 dB/decade."""
+    open loop falls at about -20 dB/decade (McRuer's band: -10 to -30; the OCM gives -15 to -16)."""
     w = np.array([1.0, 2.0, 4.0])
     Yp = small_solution.describing_function(w)[:, 0, :]
     L = (2.0 / (1j * w)) * (Yp[:, 0] + 1j * w * Yp[:, 1])
     slope = np.diff(20 * np.log10(np.abs(L))) / np.diff(np.log10(w))
-    assert np.all((slope < -10) & (slope > -30))
+    assert np.all((slope < -10) & (slope > -30)), slope
 
 
 def test_attention_shifts_errors_and_the_optimum_is_no_worse(task, f14_solution):
-    params = read_parameters(task)
+    params = params_of(task)
     groups = {"elevation": ["mu_error_deg", "mu_error_rate_deg_s"], "azimuth": ["lambda_deg", "lambda_rate_deg_s"]}
     more_elev = params.replace(displays=tuple(
         dataclasses.replace(d, attention=0.8 if d.name.startswith("mu") else 0.2) for d in params.displays))
-    s = solve(task.aircraft.model, more_elev).output_rms()
+    s = solve_task(task, more_elev).output_rms()
     base = f14_solution.output_rms()
     assert s["mu_error_deg"] < base["mu_error_deg"] and s["lambda_deg"] > base["lambda_deg"]
-    f, best = optimal_attention(task.aircraft.model, params, groups)
+    f, best = optimal_attention(task.plant.model, task.plant.noise_intensity, params, groups)
     assert sum(f.values()) == pytest.approx(1.0)
     assert best.cost() <= f14_solution.cost() * (1 + 1e-9)
 
 
 def test_solver_failures_are_named(task, small):
-    m = small.aircraft.model
+    m = small.plant.model
     dead = dataclasses.replace(m, B=np.zeros_like(m.B), D=np.zeros_like(m.D))
-    with pytest.raises(OcmError, match="control Riccati"):
-        solve(dead, read_parameters(small))
-    with pytest.raises(OcmError, match="did not converge"):
-        solve(task.aircraft.model, read_parameters(task), max_iter=3)
-    unknown = read_parameters(small).replace(output_weights={"nonsense": 1.0})
-    with pytest.raises(OcmError, match="not an output"):
-        solve(m, unknown)
+    with pytest.raises(OcmError, match="control Riccati equation has no stabilising solution"):
+        solve(dead, small.plant.noise_intensity, params_of(small))
+    with pytest.raises(OcmError, match="noise fixed point did not converge in 3 iterations"):
+        solve_task(task, max_iter=3)
+    unknown = params_of(small).replace(output_weights={"nonsense": 1.0})
+    with pytest.raises(OcmError, match="OCM display or cost variable 'nonsense' is not an output of the design plant"):
+        solve_task(small, unknown)
 
 
 def test_delay_must_be_whole_ticks(small):
-    from simpilot.errors import ConfigError
+    sol = solve_task(small, params_of(small).replace(delay_s=0.205))
+    with pytest.raises(ConfigError, match="OCM delay 0.205 s must be a whole number"):
+        OcmPilot(sol, small.dt_s)
 
-    sol = solve(small.aircraft.model, read_parameters(small).replace(delay_s=0.205))
-    with pytest.raises(ConfigError, match="whole number"):
-        OcmPilot(sol, small.dt_s, small.controls)
+
+def test_discrete_system_is_the_map_step_runs(small):
+    """The OCM pilot's discrete system, driven by the displays and the very noises the block draws,
+    equals the time-domain pilot tick for tick."""
+    pilot = small.make_pilot("ocm")
+    pilot.reset(np.random.default_rng(4), 1)
+    y = np.random.default_rng(5).standard_normal((300, 2))
+    u = np.array([pilot.step(x[None].copy())[0].copy() for x in y])
+    noise = np.random.default_rng(4).standard_normal((320, 1, 3))[:300, 0]  # the block's own stream
+    d = pilot.discrete_system()
+    _, out, _ = signal.dlsim((d.Phi, d.G, d.C, d.D, small.dt_s), np.hstack([y, noise]))
+    np.testing.assert_allclose(u, out, atol=1e-12 * np.max(np.abs(u)))
+    pilot.close()
 
 
 def test_monte_carlo_agrees_with_the_predictions(small):
@@ -124,41 +139,44 @@ def test_discrete_loop_differs_from_continuous_only_by_discretisation(small):
     gaps = []
     for dt in (0.02, 0.01):
         t = dataclasses.replace(small, dt_s=dt)
-        pilot = OcmPilot.from_task(t)
-        disc, _ = discrete_rms(t, pilot)
-        cont = pilot.solution.output_rms()
-        gaps.append(disc["u"] / cont["u"] - 1)
+        pred = t.make_pilot("ocm").predict(t.plant)
+        gaps.append(pred.rms("u", "discrete") / pred.rms("u") - 1)
     assert 0 < gaps[1] < gaps[0]
     assert gaps[1] / gaps[0] == pytest.approx(0.5, abs=0.15)
 
 
 def test_undetectable_displays_are_named(small):
     """Seeing only the disturbance leaves the plant's integrator unobservable."""
-    params = read_parameters(small)
+    params = params_of(small)
     blind = params.replace(displays=(dataclasses.replace(params.displays[0], name="disturbance_deg"),))
     with pytest.raises(OcmError, match="filter Riccati.*not detectable"):
-        solve(small.aircraft.model, blind)
+        solve_task(small, blind)
 
 
-def test_cli_predict_montecarlo_compare(capsys, tmp_path, small):
+def test_cli_predict_montecarlo_compare(capsys):
     from simpilot.cli import main
 
     assert main(["predict", str(SMALL), "--all"]) == 0
     out = capsys.readouterr().out
-    assert "sigma error_deg" in out and "motor time constants [0.1]" in out and "describing function" in out
+    assert "  motor time constants [0.1] s" in out and "    sigma error_deg        0.573" in out
+    assert "    discrete-loop sigma error_deg        0.5776 deg" in out
     assert main(["montecarlo", str(SMALL), "--replicas", "40", "--chunks", "1", "--window", "10"]) == 0
     out = capsys.readouterr().out
-    assert "error_deg" in out and "agrees" in out
+    assert "  continuous: OCM covariance solution" in out
+    table = out.split("agrees (<= 2% or in CI)\n")[1].splitlines()
+    assert [row.split()[0] for row in table[:2]] == ["error_deg", "u"]
+    assert [row.split()[1] for row in table[:2]] == ["0.5731", "0.3495"]  # the continuous predictions
     code = main(["predict", str(SMALL), "--variant", "nonsense"])
-    assert code == 2 and "unknown OCM variant 'nonsense'" in capsys.readouterr().err
+    assert code == 2 and "unknown OCM variant 'nonsense'; known: none" in capsys.readouterr().err
 
 
 def test_parallel_chunks_are_reproducible(small):
     from simpilot.runner import run_scores
 
-    a, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=2)
-    b, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=2)
-    c, _ = run_scores(small, "ocm", n_replicas=6, seed=3, duration_s=6.0, chunks=1)
+    pilot = small.make_pilot("ocm")
+    a, _ = run_scores(small, pilot, n_replicas=6, seed=3, duration_s=6.0, chunks=2)
+    b, _ = run_scores(small, pilot, n_replicas=6, seed=3, duration_s=6.0, chunks=2)
+    c, _ = run_scores(small, pilot, n_replicas=6, seed=3, duration_s=6.0, chunks=1)
     np.testing.assert_array_equal(a["error_deg"], b["error_deg"])
     assert a["error_deg"].shape == (6,) and not np.allclose(a["error_deg"], c["error_deg"])
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from simpilot.errors import ConfigError
-from simpilot.statespace import (DiscreteSystem, feedback_matrix, growth_rate, noise_covariance,
-                                  stationary_covariance, zoh)
+from simpilot.errors import ConfigError, NumericalError
+from simpilot.linear.discrete import DiscreteSystem, feedback_matrix, growth_rate
+from simpilot.linear.statespace import noise_covariance, stationary_covariance, zoh
 
 H = 0.01
 
@@ -48,10 +48,12 @@ def test_noise_covariance_closed_form():
 
 
 def test_zoh_rejects_bad_steps():
-    with pytest.raises(ConfigError, match="dt must be > 0"):
+    with pytest.raises(ConfigError, match="time step dt must be > 0, got -0.01"):
         zoh(np.eye(1), np.eye(1), -0.01)
-    with pytest.raises(ConfigError, match="delays"):
+    with pytest.raises(ConfigError, match=r"input delays must be finite and >= 0, got \[-0.1\]"):
         zoh(np.eye(1), np.eye(1), 0.01, -0.1)
+    with pytest.raises(NumericalError, match="stationary covariance needs a stable system"):
+        stationary_covariance(np.eye(1), np.eye(1), np.eye(1))
 
 
 def test_discrete_series_and_delay_against_direct_simulation():
@@ -78,5 +80,5 @@ def test_feedback_matrix_and_growth_rate():
     # a pole at z = 1 (an integrator) is left out once slower modes are excluded
     assert growth_rate(np.diag([1.0, 0.5]), 0.01) == 0.0
     assert growth_rate(np.diag([1.0, 0.5]), 0.01, slowest_rad_s=0.01) == pytest.approx(np.log(0.5) / 0.01)
-    with pytest.raises(ConfigError, match="not well posed"):
+    with pytest.raises(NumericalError, match=r"the feedback loop is not well posed \(I - D_c D_p is singular\)"):
         feedback_matrix(DiscreteSystem.gain(1.0), DiscreteSystem.gain(1.0))

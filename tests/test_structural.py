@@ -1,21 +1,20 @@
 """Hess's structural model: elements, the stability-limit property, the switch, measurement."""
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from simpilot.analysis import describing_function
-from simpilot.comparisons.hess import WindowRecorder, experiment_task
-from simpilot.config import read_toml
+from simpilot.comparisons.hess import WindowRecorder, experiment
 from simpilot.errors import ConfigError
-from simpilot.loop import Loop
-from simpilot.pilots.crossover import CrossoverAxis, CrossoverPilot
-from simpilot.pilots.structural import StructuralPilot
-from simpilot.pilots.structural_model import StructuralModel, rate_loop_critical_ratio, read_cases
-
-HESS = Path(__file__).resolve().parents[1] / "tasks" / "hess_table1.toml"
+from simpilot.pilots.crossover.block import CrossoverPilot
+from simpilot.pilots.crossover.model import CrossoverAxis
+from simpilot.pilots.structural.block import StructuralPilot
+from simpilot.pilots.structural.model import StructuralModel, rate_loop_critical_ratio
+from simpilot.pilots.structural.reading import read_cases
+from simpilot.statistics import mean_ci
+from tests.conftest import HESS
 
 
 @pytest.fixture(scope="module")
@@ -61,37 +60,32 @@ def test_table_gains_sit_at_the_rate_loop_stability_limit(hess):
 
 
 def _structural_run(case, exp, n, duration, **kw):
-    _, text = read_toml(HESS)
-    task = experiment_task(case, exp, HESS, text)
-    model = StructuralModel(case.params)
-    pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u", **kw)
-    loop = Loop(task, pilot)
-    res = loop.run(n_replicas=n, seed=2, duration_s=duration)
+    ex = experiment(case, exp)
+    pilot = StructuralPilot(StructuralModel(case.params), case.element, ex.dt_s, "error", "u", **kw)
+    res = ex.loop(pilot).run(n_replicas=n, seed=2, duration_s=duration)
     return pilot, res
 
 
 def test_switch_time_fraction(hess):
+    """40 replicas x 400 s with position-1 dwells of 2.75 s on average: P1 lies in the 99 % interval
+    of the mean time fraction in position 1."""
     cases, exp = hess
     pilot, res = _structural_run(cases["K/s^2"], exp, 40, 400.0, remnant=False)
-    fraction = pilot.time_in_1 / res.n_ticks
-    # 40 replicas x 400 s with ~2.75 s position-1 dwells: the mean fraction is P1 within 0.02
-    assert abs(fraction.mean() - 0.2) < 0.02
-    assert np.all((fraction > 0.05) & (fraction < 0.45))
+    lo, hi = mean_ci(pilot.time_in_1 / res.n_ticks, level=0.99).interval()
+    assert lo < 0.2 < hi and hi - lo < 0.04
 
 
 def test_fourier_describing_function_recovers_a_known_linear_pilot(hess):
     """A gain and an exact 0.2 s delay on K/s in periodic steady state: U/E = K e^{-j w tau}."""
     cases, exp = hess
-    _, text = read_toml(HESS)
-    task = experiment_task(cases["K/s"], exp, HESS, text)
-    task = dataclasses.replace(task, run_in_s=60.0)
-    pilot = CrossoverPilot([CrossoverAxis("error", "u", 2.0, 0.0, 0.0, 0.2)], ("error",), ("u",), task.dt_s)
+    ex = experiment(cases["K/s"], exp)
+    pilot = CrossoverPilot([CrossoverAxis("error", "u", 2.0, 0.0, 0.0, 0.2)], ("u",), ex.dt_s)
     start, n = 6000, 4096
-    rec = WindowRecorder(task, start, n)
-    Loop(task, pilot).run(n_replicas=2, seed=0, duration_s=(start + n) * task.dt_s, sinks=(rec,))
+    rec = WindowRecorder(start, n)
+    ex.loop(pilot).run(n_replicas=2, seed=0, duration_s=(start + n) * ex.dt_s, sinks=(rec,))
     e, u = rec.data
-    Y = describing_function(u, e, task.sines.harmonics)
-    expected = np.broadcast_to(2.0 * np.exp(-1j * task.sines.omega_rad_s * 0.2), Y.shape)
+    Y = describing_function(u, e, ex.sines.harmonics)
+    expected = np.broadcast_to(2.0 * np.exp(-1j * ex.sines.omega_rad_s * 0.2), Y.shape)
     np.testing.assert_allclose(Y, expected, rtol=1e-6)
 
 
@@ -100,25 +94,26 @@ def test_switch_held_at_zero_matches_the_linear_model(hess):
     the half-tick lag of the held display (a phase of omega dt / 2)."""
     cases, exp = hess
     case = cases["K/s"]
-    _, text = read_toml(HESS)
-    task = dataclasses.replace(experiment_task(case, exp, HESS, text), run_in_s=40.0)
+    ex = experiment(case, exp)
     model = StructuralModel(case.params)
-    pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u", remnant=False, switch="0")
+    pilot = StructuralPilot(model, case.element, ex.dt_s, "error", "u", remnant=False, switch="0")
     start, n = 4000, 4096
-    rec = WindowRecorder(task, start, n)
-    Loop(task, pilot).run(n_replicas=1, seed=0, duration_s=(start + n) * task.dt_s, sinks=(rec,))
+    rec = WindowRecorder(start, n)
+    ex.loop(pilot).run(n_replicas=1, seed=0, duration_s=(start + n) * ex.dt_s, sinks=(rec,))
     e, u = rec.data
-    w = task.sines.omega_rad_s
-    Y = describing_function(u, e, task.sines.harmonics)[0]
-    ratio = Y / (model.pilot(1j * w, 0) * np.exp(-1j * w * task.dt_s / 2))
+    w = ex.sines.omega_rad_s
+    Y = describing_function(u, e, ex.sines.harmonics)[0]
+    ratio = Y / (model.pilot(1j * w, 0) * np.exp(-1j * w * ex.dt_s / 2))
     assert np.max(np.abs(20 * np.log10(np.abs(ratio)))) < 0.2
     assert np.max(np.abs(np.degrees(np.angle(ratio)))) < 1.0
 
 
 @pytest.mark.parametrize("old,new,match", [
-    ("P1 = 0.05\nT1_s = 5.0\n\n[[cases]]\nname = \"K/s\"", "P1 = 1.5\nT1_s = 5.0\n\n[[cases]]\nname = \"K/s\"", "P1"),
-    ("num = [1.0]\nden = [1.0]\n", "num = [1.0, 0.0]\nden = [1.0]\n", "improper"),
-    ("tau_0_s = 0.14", "tau_0_s = -0.14", "tau_0_s"),
+    ("P1 = 0.05\nT1_s = 5.0\n\n[[cases]]\nname = \"K/s\"", "P1 = 1.5\nT1_s = 5.0\n\n[[cases]]\nname = \"K/s\"",
+     r"cases\[0\]: P1 = 1.5 is a probability and must be <= 1"),
+    ("num = [1.0]\nden = [1.0]\n", "num = [1.0, 0.0]\nden = [1.0]\n",
+     r"cases\[0\]: controlled element is improper \(num degree > den degree\)"),
+    ("tau_0_s = 0.14", "tau_0_s = -0.14", r"model: 'tau_0_s' = -0.14 must be >= 0"),
 ])
 def test_bad_parameter_files(tmp_path, old, new, match):
     text = HESS.read_text()

@@ -3,27 +3,23 @@ and the two-axis F-14 pilot."""
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import signal
 
-from simpilot.analysis import ScoreAccumulator, mean_ci
-from simpilot.errors import ConfigError
-from simpilot.loop import Loop
-from simpilot.pilots import make_pilot
-from simpilot.pilots.structural import StructuralAxesPilot, StructuralPilot
-from simpilot.pilots.structural_design import (DesignRule, averaged_prediction, design_axis, element_plant,
-                                               stable_gain_ranges)
-from simpilot.pilots.structural_model import StructuralModel, critical_gains, read_cases
+from simpilot.errors import ConfigError, NumericalError
+from simpilot.pilots.structural.block import StructuralAxesPilot, StructuralPilot
+from simpilot.pilots.structural.model import StructuralModel, critical_gains
+from simpilot.pilots.structural.prediction import averaged_prediction
+from simpilot.pilots.structural.reading import read_cases
+from simpilot.pilots.structural.rule import DesignRule, design_axis, element_plant, stable_gain_ranges
+from simpilot.sinks.scores import ScoreAccumulator
+from simpilot.statistics import mean_ci
 from simpilot.task import load_task
 
-from .conftest import TASK, write_variant
+from .conftest import HESS, SMALL, TASK, designed, make_loop, write_variant
 
-ROOT = Path(__file__).resolve().parents[1]
-HESS = ROOT / "tasks" / "hess_table1.toml"
-SMALL = ROOT / "tests" / "data" / "integrator_task.toml"
 DT = 0.01
 
 
@@ -91,7 +87,7 @@ def test_gains_scale_inversely_with_the_plant_gain(rows):
 
 
 def test_a_plant_no_row_can_fly_is_refused(rows):
-    with pytest.raises(ConfigError, match="no structural-model design"):
+    with pytest.raises(NumericalError, match="K/s\\(s-1\\): no structural-model design satisfies the rule"):
         design_axis(element_plant(rows[1]["K/s(s-1)"].element, DT), rows[0], DT)
 
 
@@ -101,7 +97,7 @@ def _frozen(pilot: StructuralAxesPilot, dt: float, remnant: bool, prediction=Non
     for i, a in enumerate(pilot.axes):
         running = prediction is None or prediction.running[i]
         out.append(StructuralPilot(StructuralModel(dataclasses.replace(a.model.p, P1=0.0)), a.element, dt,
-                                   a.displays[0], a.control, remnant=remnant, switch="0",
+                                   a.displays[0], a.controls[0], remnant=remnant, switch="0",
                                    variance_time_constant_s=10.0 if running else np.inf,
                                    initial_error_variance=1.0 if prediction is None else prediction.error_variance[i]))
     return out
@@ -109,12 +105,13 @@ def _frozen(pilot: StructuralAxesPilot, dt: float, remnant: bool, prediction=Non
 
 def _held_switch_run(task, remnant: bool, n_replicas: int):
     """(Monte Carlo mean-square error estimate, averaged prediction) with the switch held at 0."""
-    pilot = make_pilot("structural", task)
-    pred = averaged_prediction(task, _frozen(pilot, task.dt_s, False))
-    loop_pilot = StructuralAxesPilot(_frozen(pilot, task.dt_s, remnant, pred), task.displays, task.controls)
-    acc = ScoreAccumulator(task, int(round(task.run_in_s / task.dt_s)))
-    Loop(task, loop_pilot).run(n_replicas=n_replicas, seed=3, duration_s=task.run_in_s + task.measurement_s, sinks=(acc,))
-    return mean_ci(acc.results(task)["error_deg"] ** 2), pred
+    pilot = designed(task, "structural")
+    pred = averaged_prediction(task.plant, _frozen(pilot, task.dt_s, False))
+    loop_pilot = StructuralAxesPilot(_frozen(pilot, task.dt_s, remnant, pred), task.controls)
+    acc = ScoreAccumulator(("error_deg",), task.signals, int(round(task.run_in_s / task.dt_s)))
+    make_loop(task, loop_pilot).run(n_replicas=n_replicas, seed=3, duration_s=task.run_in_s + task.measurement_s,
+                                    sinks=(acc,))
+    return mean_ci(acc.results()["error_deg"] ** 2), pred
 
 
 def test_averaged_prediction_is_the_held_switch_loop_as_dt_goes_to_zero():
@@ -144,7 +141,7 @@ def test_remnant_closure_against_monte_carlo():
 
 @pytest.fixture(scope="module")
 def f14_pilot(task):
-    return make_pilot("structural", task)
+    return designed(task, "structural")
 
 
 def test_f14_designs(f14_pilot):
@@ -163,12 +160,20 @@ def test_f14_designs(f14_pilot):
 
 
 def test_f14_flies_with_the_structural_pilot(task, f14_pilot):
-    pilot = f14_pilot
-    acc = ScoreAccumulator(task, 2000)
-    Loop(task, pilot).run(n_replicas=8, seed=0, duration_s=40.0, sinks=(acc,))
-    scores = acc.results(task)
-    assert np.all(np.isfinite(scores["los_deg"])) and np.all(scores["los_deg"] < 2.0)
-    assert np.all(scores["delta_ep_in"] > 0.01)
+    """16 replicas of real switching over a 60 s run-in and the 81.92 s window: the elevation error is
+    less than half the hands-off one (the pipper's own RMS, predicted exactly by the null pilot) in
+    every replica, and above Hess's switch-averaged prediction (the 95 % interval lies above it: the
+    averaged describing function flatters the real switch on this plant)."""
+    from simpilot import runner
+
+    hands_off = task.make_pilot("none").predict(task.plant).rms("mu_error_deg", "discrete")
+    assert hands_off == pytest.approx(task.sines.variance ** 0.5, rel=1e-9)
+    long = dataclasses.replace(task, run_in_s=60.0)
+    out = runner.run(long, f14_pilot, n_replicas=16, seed=0, duration_s=60.0 + task.measurement_s)
+    mu = out.scores["mu_error_deg"]
+    assert np.all(mu < 0.5 * hands_off)
+    lo, _ = mean_ci(mu**2).interval()
+    assert np.sqrt(lo) > f14_pilot.predict(task.plant).rms("mu_error_deg")
 
 
 @pytest.mark.parametrize("old,new,match", [
@@ -181,14 +186,13 @@ def test_f14_flies_with_the_structural_pilot(task, f14_pilot):
 ])
 def test_bad_structural_sections(tmp_path, old, new, match):
     path = write_variant(tmp_path, TASK, old, new)
-    path.write_text(path.read_text().replace('table = "hess_table1.toml"', f'table = "{HESS}"'))
     with pytest.raises(ConfigError, match=match):
-        make_pilot("structural", load_task(path))
+        load_task(path).make_pilot("structural")
 
 
 def test_cli_predict_montecarlo_side_by_side_and_log_metadata(capsys, tmp_path):
     from simpilot.cli import main
-    from simpilot.log import read_log
+    from simpilot.sinks.mcap_log import read_log
 
     assert main(["predict", str(SMALL), "--pilot", "structural"]) == 0
     out = capsys.readouterr().out

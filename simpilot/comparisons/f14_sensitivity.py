@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ..pilots.ocm_solver import OcmParameters, db_to_ratio, optimal_attention, read_parameters, solve
+from ..pilots.ocm.reading import read_parameters
+from ..pilots.ocm.solver import OcmParameters, OcmSolution, db_to_ratio, optimal_attention, solve
 from ..task import Task
 
 SCORES = ("mu_error_deg", "lambda_deg", "los_deg", "delta_ep_in", "delta_ap_in")
@@ -32,9 +33,13 @@ class Point:
     scores: dict[str, float]
 
 
-def _scores(task: Task, params: OcmParameters) -> dict[str, float]:
-    rms = solve(task.aircraft.model, params).output_rms()
-    return {sc.name: float(np.sqrt(sum(rms[s] ** 2 for s in sc.signals))) for sc in task.scores}
+def _scores(task: Task, solution: OcmSolution) -> dict[str, float]:
+    ms = task.signals.mean_squares({k: v**2 for k, v in solution.output_rms().items()})
+    return {name: float(np.sqrt(ms[name])) for name in task.scores}
+
+
+def _baseline(task: Task, variant: str | None = None) -> OcmParameters:
+    return read_parameters(task.pilots.section("ocm"), task.context, variant)
 
 
 def _with_attention(params: OcmParameters, f_elevation: float) -> OcmParameters:
@@ -44,9 +49,9 @@ def _with_attention(params: OcmParameters, f_elevation: float) -> OcmParameters:
 
 def cases(task: Task) -> list[tuple[str, str, float, OcmParameters]]:
     """(study, series, x, parameters) for every point of every study."""
-    base = read_parameters(task)
-    motion = read_parameters(task, "motion")
-    resolution = read_parameters(task, "visual_resolution")
+    base = _baseline(task)
+    motion = _baseline(task, "motion")
+    resolution = _baseline(task, "visual_resolution")
     out = []
     for f in np.round(np.arange(0.1, 0.91, 0.05), 2):
         out.append(("attention", "baseline", float(f), _with_attention(base, f)))
@@ -63,14 +68,13 @@ def cases(task: Task) -> list[tuple[str, str, float, OcmParameters]]:
 
 def run_sweeps(task: Task, progress: bool = True) -> tuple[list[Point], dict[str, float], dict[str, float]]:
     """All study points, the optimal attention split, and the scores at that optimum."""
+    plant = task.plant
     points = []
     for study, series, x, params in tqdm(cases(task), desc="OCM solves", disable=not progress):
-        points.append(Point(study, series, x, _scores(task, params)))
+        points.append(Point(study, series, x, _scores(task, solve(plant.model, plant.noise_intensity, params))))
     groups = {g: list(names) for g, names in GROUPS.items()}
-    split, best = optimal_attention(task.aircraft.model, read_parameters(task), groups)
-    rms = best.output_rms()
-    best_scores = {sc.name: float(np.sqrt(sum(rms[s] ** 2 for s in sc.signals))) for sc in task.scores}
-    return points, split, best_scores
+    split, best = optimal_attention(plant.model, plant.noise_intensity, _baseline(task), groups)
+    return points, split, _scores(task, best)
 
 
 FIGURES = {

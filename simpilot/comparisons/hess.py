@@ -15,72 +15,99 @@ from __future__ import annotations
 import csv
 import re
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 from scipy import signal
 from tqdm import tqdm
 
-from ..analysis import describing_function, gap_spectrum, interpolate_df, mean_ci
-from ..config import Section, read_toml
+from ..analysis import describing_function, gap_spectrum, interpolate_df
+from ..blocks import Stream
+from ..disturbances import ShapingFilter, SinesDesign, SumOfSines, design_sines
 from ..errors import SimulationError
+from ..linear.statespace import StateSpace
 from ..loop import Loop
-from ..pilots.structural import StructuralPilot
-from ..pilots.structural_design import averaged_prediction
-from ..pilots.structural_model import (TOPOLOGIES, Y_M_FORMS, HessCase, StructuralModel, rate_loop_critical_ratio,
-                                       read_cases)
-from ..statespace import Signal, StateSpace
-from ..task import DisturbanceSpec, ScoreSpec, Task
-from ..vehicles import Aircraft
+from ..pilots.structural.block import StructuralPilot
+from ..pilots.structural.model import (TOPOLOGIES, Y_M_FORMS, HessCase, StructuralModel, rate_loop_critical_ratio)
+from ..pilots.structural.prediction import averaged_prediction
+from ..pilots.structural.reading import read_cases
+from ..plant import DesignPlant, VehicleModel
+from ..signals import Derived, Signal, SignalMap
+from ..statistics import mean_ci
+from ..vehicles import LinearVehicle
 
 
-def experiment_task(case: HessCase, exp: dict, path: Path, text: str) -> Task:
-    """Compensatory tracking of Y_c: e = d - Y_c u, d from a two-pole filter scaled to unit rms."""
+@dataclass(frozen=True)
+class Experiment:
+    """Compensatory tracking of Y_c: e = d - Y_c u, d from a two-pole filter scaled to unit rms and flown
+    as a sum of sines (harmonics of 2 pi / T_m), T_m the measurement window."""
+
+    case: HessCase
+    dt_s: float
+    run_in_s: float
+    window_s: float
+    vehicle_model: VehicleModel
+    filter: ShapingFilter
+    sines: SinesDesign
+    signals: SignalMap
+
+    @cached_property
+    def plant(self) -> DesignPlant:
+        return DesignPlant(self.vehicle_model, self.disturbance().design_model(), self.signals, ("u",))
+
+    def disturbance(self) -> SumOfSines:
+        return SumOfSines(self.filter, self.sines, self.dt_s)
+
+    def loop(self, pilot) -> Loop:
+        vehicle = LinearVehicle(f"Y_c = {self.case.name}", self.vehicle_model, self.dt_s, "seed 003 Table 1")
+        return Loop(vehicle, self.disturbance(), pilot, self.signals, self.dt_s)
+
+    def window_ticks(self) -> tuple[int, int]:
+        """(first tick of the window, its length in ticks)."""
+        return int(round(self.run_in_s / self.dt_s)), int(round(self.window_s / self.dt_s))
+
+
+def experiment(case: HessCase, exp: dict) -> Experiment:
     a, b = exp["filter_poles_rad_s"]
     scale = np.sqrt(2 * a * b * (a + b))
+    filt = StateSpace(np.array([[-a, 0.0], [1.0, -b]]), np.zeros((2, 0)), np.array([[0.0, 1.0]]), np.zeros((1, 0)),
+                      np.array([[scale], [0.0]]), (Signal("d1", "1/s"), Signal("d2", "1")), (),
+                      (Signal("disturbance", "1"),), (Signal("w", "1"),))
+    shaping = ShapingFilter(filt, 1.0, "disturbance")
     el = case.element
     if len(np.trim_zeros(el.den, "f")) > 1:
         Ap, Bp, Cp, Dp = signal.tf2ss(el.gain * el.num, el.den)
     else:
         Ap, Bp, Cp, Dp = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[el.gain * el.num[-1] / el.den[-1]]])
-    n_p = Ap.shape[0]
-    A = np.zeros((2 + n_p, 2 + n_p))
-    A[0, 0], A[1, 0], A[1, 1] = -a, 1.0, -b
-    A[2:, 2:] = Ap
-    B = np.vstack([np.zeros((2, 1)), Bp])
-    E = np.zeros((2 + n_p, 1))
-    E[0, 0] = scale
-    C = np.zeros((3, 2 + n_p))
-    C[0, 1], C[0, 2:] = 1.0, -Cp[0]
-    C[1, 1] = 1.0
-    C[2, 2:] = Cp[0]
-    D = np.array([[-Dp[0, 0]], [0.0], [Dp[0, 0]]])
-    states = (Signal("d1", "1/s"), Signal("d2", "1")) + tuple(Signal(f"x{i}", "1") for i in range(n_p))
-    model = StateSpace(A, B, C, D, E, states, (Signal("u", "1"),),
-                       (Signal("error", "1"), Signal("disturbance", "1"), Signal("m", "1")), (Signal("w", "1"),))
-    aircraft = Aircraft(f"Y_c = {case.name}", "seed 003 Table 1", path, text, model)
-    dist = DisturbanceSpec("sum_of_sines", ("d1", "d2"), "w", "disturbance", 1.0, int(exp["n_sines"]),
-                           float(exp["period_s"]), float(exp["band_power_fraction"]))
-    return Task(f"compensatory tracking, Y_c = {case.name}", path, text, aircraft, float(exp["dt_s"]),
-                float(exp["run_in_s"]), float(exp["period_s"]), dist, ("error",), ("u",),
-                (ScoreSpec("error", ("error",)), ScoreSpec("u", ("u",))), Section({}, "pilots", path.parent))
+    element = StateSpace(Ap, Bp, Cp, Dp, np.zeros((Ap.shape[0], 0)), tuple(Signal(f"x{i}", "1") for i in range(Ap.shape[0])),
+                         (Signal("u", "1"),), (Signal("m", "1"),), ())
+    error = Derived(Signal("error", "1", "displayed error e = d - m"), (("disturbance", 1.0), ("m", -1.0)))
+    signals = SignalMap(element.outputs, filt.outputs, element.inputs, (error,))
+    sines = design_sines(shaping, int(exp["n_sines"]), float(exp["period_s"]), float(exp["band_power_fraction"]))
+    return Experiment(case, float(exp["dt_s"]), float(exp["run_in_s"]), float(exp["period_s"]),
+                      VehicleModel(element, 1, {}), shaping, sines, signals)
 
 
 class WindowRecorder:
-    """Keeps error and control over the measurement window: arrays (n_replicas, n_window)."""
+    """Keeps error and control over the measurement window: `data` (2, n_replicas, n_window)."""
 
-    def __init__(self, task: Task, start_tick: int, n_window: int):
-        names = task.signal_names
-        self.columns = (names.index("error"), names.index("u"))
-        self.start, self.n = start_tick, n_window
+    signals = ("error", "u")
+
+    def __init__(self, start_tick: int, n_window: int):
+        self.first_tick, self.n = start_tick, n_window
         self.data = None
 
+    def start(self, stream: Stream) -> None:
+        self.data = np.zeros((2, stream.n_replicas, self.n))
+
     def record(self, k: int, values: np.ndarray) -> None:
-        i = k - self.start
+        i = k - self.first_tick
         if 0 <= i < self.n:
-            if self.data is None:
-                self.data = np.zeros((2, values.shape[0], self.n))
             self.data[:, :, i] = values.T
+
+    def close(self) -> None:
+        """Nothing to release."""
 
 
 @dataclass(frozen=True)
@@ -104,51 +131,44 @@ class CaseResult:
     failure: str  # why the time-domain runs did not finish ("" when they did)
 
 
-def run_case(case: HessCase, exp: dict, path: Path, text: str, seed: int) -> CaseResult:
-    task = experiment_task(case, exp, path, text)
+def run_case(case: HessCase, exp: dict, seed: int) -> CaseResult:
+    ex = experiment(case, exp)
     model = StructuralModel(case.params)
-    s = task.sines
-    pred = averaged_prediction(task, [StructuralPilot(model, case.element, task.dt_s, "error", "u")])
+    s, dt = ex.sines, ex.dt_s
+    pred = averaged_prediction(ex.plant, [StructuralPilot(model, case.element, dt, "error", "u")])
     # B >= 1: the running-variance scaling has no fixed point, so it is held at the remnant-free A
     B, running, sigma2 = pred.B[0, 0], bool(pred.running[0]), pred.error_variance[0]
-    pilot = StructuralPilot(model, case.element, task.dt_s, "error", "u",
+    pilot = StructuralPilot(model, case.element, dt, "error", "u",
                             dwell_1_s=tuple(exp["dwell_1_s"]), dwell_0_min_s=float(exp["dwell_0_min_s"]),
                             variance_time_constant_s=float(exp["remnant_variance_time_constant_s"]) if running else np.inf,
                             initial_error_variance=sigma2)
-    loop = Loop(task, pilot)
-    start = int(round(task.run_in_s / task.dt_s))
-    n_win = int(round(task.measurement_s / task.dt_s))
-    rec = WindowRecorder(task, start, n_win)
+    start, n_win = ex.window_ticks()
+    rec = WindowRecorder(start, n_win)
     runs = int(exp["runs_per_case"])
     mg, tau_e = model.margins(case.element)
     ratios = {f"{f}/{t}": rate_loop_critical_ratio(case, StructuralModel(case.params, f, t))
               for f in Y_M_FORMS for t in TOPOLOGIES}
     try:
-        loop.run(n_replicas=runs, seed=seed, duration_s=task.run_in_s + task.measurement_s, sinks=(rec,))
+        result = ex.loop(pilot).run(n_replicas=runs, seed=seed, duration_s=ex.run_in_s + ex.window_s, sinks=(rec,))
     except SimulationError as exc:  # a real switch can destabilise what the averaged model calls stable
         return CaseResult(case, ratios, mg.crossover_rad_s, mg.phase_margin_deg, tau_e, s.omega_rad_s,
                           model.averaged(s.omega_rad_s), None, np.zeros(0), np.zeros(0), None,
                           float(np.sqrt(sigma2)), None, None, B, running, str(exc))
     e, u = rec.data
     Y = describing_function(u, e, s.harmonics)
-    gaps, Puu = gap_spectrum(u, task.dt_s, s.harmonics)
+    gaps, Puu = gap_spectrum(u, dt, s.harmonics)
     yc = case.element(1j * gaps)
     Yg = np.array([interpolate_df(s.omega_rad_s, y, gaps) for y in Y])
     # error-injected remnant normalised by each run's error variance (as the seed plots it)
     rem = Puu * np.abs(1 + Yg * yc) ** 2 / np.abs(Yg) ** 2 / e.var(axis=1, keepdims=True)
     return CaseResult(case, ratios, mg.crossover_rad_s, mg.phase_margin_deg, tau_e, s.omega_rad_s,
                       model.averaged(s.omega_rad_s), Y, gaps, model.error_remnant(gaps, case.element, 1.0),
-                      rem, float(np.sqrt(sigma2)), e.std(axis=1), pilot.time_in_1 / loop_ticks(task), B, running, "")
-
-
-def loop_ticks(task: Task) -> int:
-    return int(round((task.run_in_s + task.measurement_s) / task.dt_s))
+                      rem, float(np.sqrt(sigma2)), e.std(axis=1), pilot.time_in_1 / result.n_ticks, B, running, "")
 
 
 def run_all(path: Path, seed: int = 0, progress: bool = True) -> list[CaseResult]:
     cases, exp = read_cases(path)
-    _, text = read_toml(path)
-    return [run_case(c, exp, path, text, seed + i) for i, c in enumerate(tqdm(cases, desc="Hess cases", disable=not progress))]
+    return [run_case(c, exp, seed + i) for i, c in enumerate(tqdm(cases, desc="Hess cases", disable=not progress))]
 
 
 def _ci(values: np.ndarray) -> tuple[float, float]:

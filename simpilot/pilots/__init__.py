@@ -1,24 +1,63 @@
-"""Pilot models behind one interface: ``reset(rng, n_replicas)``, ``step(displays) -> controls``."""
+"""Pilot models behind one registry: each kind reads its TOML section and is designed on a design plant.
+
+``make_pilot(name, ...)`` = ``design(plant, read(section, context, variant), dt)``; every pilot is a
+`blocks.Pilot`, and a linear one also gives its exact `discrete_system()`.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from ..blocks import Pilot
+from ..config import Section
 from ..errors import ConfigError
-from ..task import Task
-from .crossover import CrossoverPilot
-from .null import NullPilot
-from .ocm import OcmPilot
-from .structural_design import structural_pilot
+from ..plant import DesignPlant
+from . import null
+from .context import PilotContext, no_variant
+from .crossover import block as crossover
+from .crossover import report as crossover_report
+from .crossover.reading import read_axes_parameters
+from .ocm import block as ocm
+from .ocm import report as ocm_report
+from .ocm.reading import read_parameters
+from .structural import design as structural
+from .structural import report as structural_report
+from .structural.reading import read_settings
+
+
+@dataclass(frozen=True)
+class PilotKind:
+    summary: str
+    read: Callable[[Section, PilotContext, str | None], Any]  # [pilots.<name>] -> parameters
+    design: Callable[[DesignPlant, Any, float], Pilot]       # (plant, parameters, dt) -> block
+    has_section: bool = True                                 # it needs a [pilots.<name>] table
+    #: what `simpilot predict` prints of the designed pilot: (pilot, plant, variant) -> lines
+    report: Callable[[Any, DesignPlant, str | None], list[str]] | None = None
+
+
+def _no_parameters(sec: Section, context: PilotContext, variant: str | None) -> None:
+    no_variant("none", variant)
+
 
 PILOTS = {
-    "none": NullPilot.from_task,
-    "crossover": CrossoverPilot.from_task,
-    "ocm": OcmPilot.from_task,
-    "structural": structural_pilot,
+    "none": PilotKind("hands off: every control at trim", _no_parameters, null.design, has_section=False),
+    "crossover": PilotKind("McRuer's crossover model, one channel per axis (seed 002)", read_axes_parameters,
+                           crossover.design, report=crossover_report.report),
+    "ocm": PilotKind("the Optimal Control Model (Kleinman, Baron & Levison; seed 000)", read_parameters, ocm.design,
+                     report=ocm_report.report),
+    "structural": PilotKind("Hess's structural model, one switching channel per axis (seed 003)", read_settings,
+                            structural.design, report=structural_report.report),
 }
 
 
-def make_pilot(name: str, task: Task):
-    """The pilot called `name`, with its parameters read from the task file."""
+def make_pilot(name: str, pilots: Section, context: PilotContext, plant: DesignPlant, dt: float,
+               variant: str | None = None) -> Pilot:
+    """The pilot called `name`, its parameters read from `pilots` (a task's ``[pilots]``), designed on `plant`."""
     if name not in PILOTS:
         raise ConfigError(f"unknown pilot {name!r}; known: {', '.join(PILOTS)}")
-    return PILOTS[name](task)
+    kind = PILOTS[name]
+    if kind.has_section and not pilots.has(name):
+        raise ConfigError(f"{pilots.where}: no [pilots.{name}] table: the task does not define the {name} pilot")
+    section = pilots.section(name, default_empty=True)
+    return kind.design(plant, kind.read(section, context, variant), dt)

@@ -1,35 +1,70 @@
-"""Time-domain block of a linear vehicle: exact ZOH stepping of a replica batch."""
+"""A linear vehicle flown by its exact zero-order-hold map (the F-14 tracking model of seed 000)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Sequence
+
 import numpy as np
 
-from ..statespace import zoh
+from ..blocks import check_divergence
+from ..linear.model_file import load_model_file
+from ..linear.statespace import zoh
+from ..linear.stepper import LinearStepper
+from ..plant import VehicleModel
+from ..signals import Signal
 
 
 class LinearVehicle:
-    """x[k+1] = Phi x[k] + G u[k] for states shaped (n_replicas, n); inputs held over each tick.
+    """x[k+1] = Phi x[k] + G [u; w][k],  y = y0 + C x + D [u; w]: exact for controls u and exogenous
+    inputs w held over each tick. Every replica starts at the operating point (x = 0); a state
+    beyond the divergence limit stops the run (checked every simulated second)."""
 
-    Only the states it owns are integrated: disturbance states that the vehicle dynamics do
-    not depend on are supplied by the disturbance block.
-    """
+    def __init__(self, name: str, model: VehicleModel, dt: float, source: str = ""):
+        self.name, self.dt, self.source = name, dt, source
+        sys = model.system
+        self.input_signals: tuple[Signal, ...] = sys.inputs[:model.n_controls]
+        self.exogenous_signals: tuple[Signal, ...] = sys.inputs[model.n_controls:]
+        self.output_signals: tuple[Signal, ...] = sys.outputs
+        self._model = model
+        disc = zoh(sys.A, sys.B, dt)
+        self._Phi, self._G = disc.Phi, disc.G_late
+        self._check_every = max(1, int(round(1.0 / dt)))
+        self._k = 0
+        self._exogenous = bool(self.exogenous_signals)
+        self.observe(sys.output_names)
 
-    def __init__(self, A: np.ndarray, B: np.ndarray, dt: float):
-        d = zoh(A, B, dt)
-        self.n_states = A.shape[0]
-        self._PhiT = np.ascontiguousarray(d.Phi.T)
-        self._GT = np.ascontiguousarray(d.G_late.T)
-        self.x = np.zeros((0, self.n_states))
-        self._tmp = self.x
+    def observe(self, names: Sequence[str]) -> None:
+        sys = self._model.system
+        rows = sys.output_index(list(names), "vehicle output")
+        y0 = np.array([self._model.operating_point.get(n, 0.0) for n in names])
+        self._stepper = LinearStepper(self._Phi, self._G, sys.C[rows], sys.D[rows], y0)
 
-    def reset(self, rng: np.random.Generator, n_replicas: int) -> np.ndarray:
-        """Start every replica at trim (zero perturbation)."""
-        self.x = np.zeros((n_replicas, self.n_states))
-        self._tmp = np.empty_like(self.x)
-        return self.x
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        self._stepper.reset(np.zeros((n_replicas, self._Phi.shape[0])))
+        self._k = 0
 
-    def step(self, u: np.ndarray) -> np.ndarray:
-        np.matmul(self.x, self._PhiT, out=self._tmp)
-        self._tmp += u @ self._GT
-        self.x, self._tmp = self._tmp, self.x
-        return self.x
+    def outputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return self._stepper.outputs(np.hstack([u, w]) if self._exogenous else u)
+
+    def advance(self, u: np.ndarray, w: np.ndarray) -> None:
+        self._stepper.advance(np.hstack([u, w]) if self._exogenous else u)
+        self._k += 1
+        if self._k % self._check_every == 0:
+            check_divergence(self._stepper.state, self._model.system.state_names, self._k * self.dt, "vehicle state")
+
+    def design_model(self) -> VehicleModel:
+        return self._model
+
+    def parameters(self) -> dict:
+        return {"kind": "linear", "model": self.name, "source": self.source}
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def load_linear_vehicle(path: str | Path, dt: float) -> LinearVehicle:
+    """The vehicle of a linear-model file (`linear.model_file`)."""
+    f = load_model_file(path)
+    n_u = len(f.model.inputs) - f.n_exogenous
+    return LinearVehicle(f.name, VehicleModel(f.model, n_u, dict(f.operating_point)), dt, str(f.path))

@@ -13,16 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .errors import ConfigError
-
-
-@dataclass(frozen=True)
-class Signal:
-    """A named quantity with its unit and a one-line description."""
-
-    name: str
-    unit: str
-    description: str = ""
+from ..errors import ConfigError, NumericalError
+from ..signals import Signal
 
 
 @dataclass(frozen=True)
@@ -193,75 +185,6 @@ def noise_covariance(A: np.ndarray, E: np.ndarray, W: np.ndarray, dt: float) -> 
 def stationary_covariance(A: np.ndarray, E: np.ndarray, W: np.ndarray) -> np.ndarray:
     """X solving A X + X A' + E W E' = 0 (A must be Hurwitz)."""
     if np.max(np.linalg.eigvals(A).real) >= 0:
-        raise ConfigError("stationary covariance needs a stable system")
+        raise NumericalError("stationary covariance needs a stable system")
     X = scipy.linalg.solve_continuous_lyapunov(A, -E @ np.atleast_2d(W) @ E.T)
     return 0.5 * (X + X.T)
-
-
-@dataclass(frozen=True)
-class DiscreteSystem:
-    """x[k+1] = Phi x[k] + G u[k],  y[k] = C x[k] + D u[k]."""
-
-    Phi: np.ndarray
-    G: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-
-    @staticmethod
-    def gain(K: np.ndarray | float) -> "DiscreteSystem":
-        K = np.atleast_2d(np.asarray(K, float))
-        return DiscreteSystem(np.zeros((0, 0)), np.zeros((0, K.shape[1])), np.zeros((K.shape[0], 0)), K)
-
-    @staticmethod
-    def delay(n_ticks: int) -> "DiscreteSystem":
-        """y[k] = u[k - n] (SISO shift register)."""
-        if n_ticks == 0:
-            return DiscreteSystem.gain(1.0)
-        Phi = np.eye(n_ticks, k=-1)
-        G, C = np.zeros((n_ticks, 1)), np.zeros((1, n_ticks))
-        G[0, 0], C[0, -1] = 1.0, 1.0
-        return DiscreteSystem(Phi, G, C, np.zeros((1, 1)))
-
-    def then(self, other: "DiscreteSystem") -> "DiscreteSystem":
-        """Series connection: self's output drives other's input."""
-        n1, n2 = self.Phi.shape[0], other.Phi.shape[0]
-        Phi = np.block([[self.Phi, np.zeros((n1, n2))], [other.G @ self.C, other.Phi]])
-        G = np.vstack([self.G, other.G @ self.D])
-        C = np.hstack([other.D @ self.C, other.C])
-        return DiscreteSystem(Phi, G, C, other.D @ self.D)
-
-    def beside(self, other: "DiscreteSystem") -> "DiscreteSystem":
-        """Block-diagonal union: inputs and outputs stacked, no interaction."""
-        return DiscreteSystem(scipy.linalg.block_diag(self.Phi, other.Phi), scipy.linalg.block_diag(self.G, other.G),
-                              scipy.linalg.block_diag(self.C, other.C), scipy.linalg.block_diag(self.D, other.D))
-
-
-def feedback_matrix(plant: DiscreteSystem, controller: DiscreteSystem) -> np.ndarray:
-    """State matrix of the loop u = controller(y), y = plant(u) (positive feedback): with
-    u = F (C_c x_c + D_c C_p x_p), F = (I - D_c D_p)^-1, and y = C_p x_p + D_p u."""
-    m = controller.D.shape[0]
-    I_DD = np.eye(m) - controller.D @ plant.D
-    if abs(np.linalg.det(I_DD)) < 1e-12:
-        raise ConfigError("the feedback loop is not well posed (I - D_c D_p is singular)")
-    F = np.linalg.inv(I_DD)
-    u = F @ np.hstack([controller.D @ plant.C, controller.C])  # u over [x_p; x_c]
-    y = np.hstack([plant.C, np.zeros((plant.C.shape[0], controller.Phi.shape[0]))]) + plant.D @ u
-    return scipy.linalg.block_diag(plant.Phi, controller.Phi) + np.vstack([plant.G @ u, controller.G @ y])
-
-
-def growth_rate(M: np.ndarray, dt: float, slowest_rad_s: float = 0.0) -> np.ndarray:
-    """max Re s (1/s) over the poles s = ln(z) / dt of the discrete state matrix M (or a stack of them)
-    with |s| >= slowest_rad_s: < 0 when every mode at least that fast decays. A positive
-    slowest_rad_s leaves out modes too slow to matter over a run (and the pole at s = 0 of an
-    integrator whose rate alone is fed back). Poles at z = 0 (delay registers) decay at once."""
-    z = np.linalg.eigvals(M)
-    with np.errstate(divide="ignore"):
-        s = np.log(z.astype(complex)) / dt
-    s = np.where((np.abs(z) > 1e-300) & (np.abs(s) >= slowest_rad_s), s.real, -np.inf)
-    return np.max(s, axis=-1)
-
-
-def loop_growth_rate(plant: DiscreteSystem, controller: DiscreteSystem, dt: float,
-                     slowest_rad_s: float = 0.0) -> float:
-    """`growth_rate` of the loop u = controller(y), y = plant(u)."""
-    return float(growth_rate(feedback_matrix(plant, controller), dt, slowest_rad_s))

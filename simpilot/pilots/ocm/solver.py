@@ -30,17 +30,15 @@ import scipy.linalg
 from scipy import optimize
 from scipy.special import erfc
 
-from ..config import Section
-from ..errors import ConfigError, SimpilotError
-from ..statespace import StateSpace, noise_covariance
-from ..task import Task
+from ...errors import NumericalError
+from ...linear.statespace import StateSpace, noise_covariance
 
 #: threshold describing functions are floored here so an unused display stays finite
 MIN_THRESHOLD_GAIN = 1e-4
 
 
-class OcmError(SimpilotError):
-    """The OCM cannot be solved for this task (the message names the cause)."""
+class OcmError(NumericalError):
+    """The OCM cannot be solved for this plant (the message names the cause)."""
 
 
 @dataclass(frozen=True)
@@ -61,7 +59,6 @@ class OcmParameters:
     delay_s: float
     observation_noise_ratio: float  # rho_0, full attention
     motor_noise_ratio: float  # rho_m
-    disturbance_intensity: float
 
     def replace(self, **changes) -> "OcmParameters":
         from dataclasses import replace
@@ -71,74 +68,6 @@ class OcmParameters:
 
 def db_to_ratio(db: float) -> float:
     return 10.0 ** (db / 10.0)
-
-
-def read_parameters(task: Task, variant: str | None = None) -> OcmParameters:
-    """The OCM parameters of the task file's ``[pilots.ocm]`` (baseline entries only).
-
-    `variant` names a ``[pilots.ocm.variants.NAME]`` table whose entries override the baseline
-    (extra cue displays, thresholds)."""
-    sec = task.pilots.section("ocm")
-    attention = sec.section("attention")
-    displays, weights = [], {}
-    groups = {}
-    for d in sec.sections("displays"):
-        if not d.data.get("in_baseline", True):
-            continue
-        name = d.string("name")
-        group = d.string("attention_group")
-        groups.setdefault(group, []).append(name)
-        displays.append(Display(name, "visual", attention.number(group, positive=True), d.number("threshold", 0.0, nonnegative=True)))
-        if d.has("limit"):
-            weights[name] = 1.0 / d.number("limit", positive=True) ** 2
-    total = sum(attention.number(g) for g in groups)
-    if abs(total - 1.0) > 1e-9:
-        raise ConfigError(f"{attention.where}: visual attention fractions sum to {total:g}, not 1")
-    controls, r, tn = [], [], []
-    for c in sec.sections("controls"):
-        if not c.data.get("in_baseline", True):
-            continue
-        controls.append(c.string("name"))
-        r.append(1.0 / c.number("limit", positive=True) ** 2)
-        tn.append(c.number("motor_time_constant_s", positive=True))
-    if tuple(controls) != task.controls:
-        raise ConfigError(f"{sec.where}: OCM controls {controls} differ from the task's {list(task.controls)}")
-    params = OcmParameters(
-        displays=tuple(displays),
-        output_weights=weights,
-        controls=tuple(controls),
-        control_weights=tuple(r),
-        motor_time_constants_s=tuple(tn),
-        delay_s=sec.number("delay_s", positive=True),
-        observation_noise_ratio=db_to_ratio(sec.number("observation_noise_ratio_db")),
-        motor_noise_ratio=db_to_ratio(sec.number("motor_noise_ratio_db")),
-        disturbance_intensity=task.disturbance.intensity,
-    )
-    if variant is not None:
-        variants = sec.section("variants", default_empty=True)
-        if not variants.has(variant):
-            raise ConfigError(f"unknown OCM variant {variant!r}; known: {', '.join(variants.data) or 'none'}")
-        params = apply_variant(params, variants.section(variant))
-    return params
-
-
-def apply_variant(params: OcmParameters, var: Section) -> OcmParameters:
-    """Extra cue displays (``[[cues]]``: name, modality, threshold; attention 1 each: no sharing
-    outside the visual modality) and visual thresholds (``thresholds = {display = value}``)."""
-    displays = list(params.displays)
-    if var.has("thresholds"):
-        th = var.section("thresholds").numbers_except(())
-        names = {d.name for d in displays}
-        bad = [n for n in th if n not in names]
-        if bad:
-            raise ConfigError(f"{var.where}: thresholds for unknown displays {bad}")
-        displays = [Display(d.name, d.modality, d.attention, th.get(d.name, d.threshold)) for d in displays]
-    for cue in var.sections("cues"):
-        modality = cue.string("modality")
-        if modality == "visual":
-            raise ConfigError(f"{cue.where}: extra cues must come from another modality than 'visual'")
-        displays.append(Display(cue.string("name"), modality, 1.0, cue.number("threshold", 0.0, nonnegative=True)))
-    return params.replace(displays=tuple(displays))
 
 
 @dataclass(frozen=True)
@@ -273,15 +202,16 @@ def solve_control(model: StateSpace, params: OcmParameters) -> tuple[np.ndarray,
     return L_star, T_N, np.exp(sol.x)
 
 
-def solve(model: StateSpace, params: OcmParameters, *, tol: float = 1e-6, max_iter: int = 200,
+def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float = 1e-6, max_iter: int = 200,
           damping: float = 0.5) -> OcmSolution:
-    """Solve the steady-state OCM; raises OcmError naming the cause when it cannot."""
+    """Solve the steady-state OCM for the system `model` driven by white noise of intensity W
+    (its E columns); raises OcmError naming the cause when it cannot."""
     if not params.displays:
         raise OcmError("the OCM needs at least one display")
     disp_names = [d.name for d in params.displays]
     for name in list(params.output_weights) + disp_names:
         if name not in model.output_names:
-            raise OcmError(f"OCM display or cost variable {name!r} is not an output of the vehicle")
+            raise OcmError(f"OCM display or cost variable {name!r} is not an output of the design plant")
     n, m = model.B.shape
     L_star, T_N, g = solve_control(model, params)
     didx = model.output_index(disp_names)
@@ -292,7 +222,7 @@ def solve(model: StateSpace, params: OcmParameters, *, tol: float = 1e-6, max_it
         raise OcmError("the optimal control loop is not stable")
     tau = params.delay_s
     Mt = scipy.linalg.expm(A1 * tau)
-    W = np.atleast_2d(params.disturbance_intensity) * np.eye(model.E.shape[1])
+    W = np.atleast_2d(W)
     rho = np.array([params.observation_noise_ratio / d.attention for d in params.displays])
     thresholds = np.array([d.threshold for d in params.displays])
 
@@ -340,7 +270,8 @@ def solve(model: StateSpace, params: OcmParameters, *, tol: float = 1e-6, max_it
                    f"(last relative change {history[-1]:.2e}; try more damping)")
 
 
-def optimal_attention(model: StateSpace, params: OcmParameters, groups: dict[str, list[str]]) -> tuple[dict[str, float], OcmSolution]:
+def optimal_attention(model: StateSpace, W: np.ndarray, params: OcmParameters,
+                      groups: dict[str, list[str]]) -> tuple[dict[str, float], OcmSolution]:
     """Visual attention split over `groups` (group -> display names) minimising the cost J.
 
     The fractions are a softmax of free parameters, so they stay positive and sum to 1."""
@@ -357,7 +288,7 @@ def optimal_attention(model: StateSpace, params: OcmParameters, groups: dict[str
         return e / e.sum()
 
     def cost(z):
-        return solve(model, with_fractions(fractions(z))).cost()
+        return solve(model, W, with_fractions(fractions(z))).cost()
 
     if len(names) == 2:
         res = optimize.minimize_scalar(cost, bounds=(-5, 5), method="bounded", options={"xatol": 1e-4})
@@ -365,4 +296,4 @@ def optimal_attention(model: StateSpace, params: OcmParameters, groups: dict[str
     else:
         z = optimize.minimize(cost, np.zeros(len(names) - 1), method="Nelder-Mead").x
     f = fractions(z)
-    return dict(zip(names, f)), solve(model, with_fractions(f))
+    return dict(zip(names, f)), solve(model, W, with_fractions(f))

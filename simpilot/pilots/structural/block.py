@@ -1,4 +1,4 @@
-"""Hess's structural pilot in the loop (`structural_model` holds the mathematics).
+"""Hess's structural pilot in the loop (`model` holds the mathematics).
 
 Per tick k, per replica:
 1. e_d[k] = Y_de e[k]; the derived rate is the backward difference (e_d[k] - e_d[k-1]) / dt
@@ -18,25 +18,37 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..noise import NoiseStream
-from ..statespace import DiscreteSystem, whole_ticks, zoh
-from .structural_model import ControlledElement, StructuralModel, inner_state_space
+from ...blocks import Needs
+from ...delay import DelayLine
+from ...errors import ConfigError
+from ...linear.discrete import DiscreteSystem, route
+from ...linear.statespace import whole_ticks, zoh
+from ...noise import NoiseSource
+from ...plant import DesignPlant
+from ...prediction import Prediction, complete
+from .model import ControlledElement, StructuralModel, inner_state_space
+from .prediction import AveragedPrediction, averaged_prediction
+
+MODEL = "switch-averaged loop (Hess Eqs 6-7) with the remnant closure"
 
 
 class StructuralPilot:
+    """One axis: a display in, a control out."""
+
     name = "structural"
+    needs = Needs()
 
     def __init__(self, model: StructuralModel, element: ControlledElement, dt: float,
                  display: str, control: str, *, dwell_1_s=(0.5, 5.0), dwell_0_min_s: float = 0.5,
                  variance_time_constant_s: float = 10.0, initial_error_variance: float = 1.0,
-                 remnant: bool = True, switch: str = "random"):
+                 remnant: bool = True, switch: str = "random", display_offset: float | None = None):
         p = model.p
         self.model, self.element, self.dt = model, element, dt
-        self.displays = (display,)
-        self.control = control
+        self.displays, self.controls = (display,), (control,)
+        self._offset = display_offset
         self._d1 = whole_ticks(p.tau_1_s, dt, "tau_1")
         self._d0 = whole_ticks(p.tau_0_s, dt, "tau_0")
+        self._rates, self._switched = DelayLine(self._d1), DelayLine(self._d0)
         A, B, C, D = inner_state_space(model)
         disc = zoh(A, B, dt)
         self._PhiT, self._GT, self._CT = disc.Phi.T.copy(), disc.G_late.T.copy(), C.T.copy()
@@ -45,8 +57,7 @@ class StructuralPilot:
         b = model.neuromuscular_frequency()
         self._rem_phi = np.exp(-b * dt)
         self._rem_scale = p.rho / (element.gain**2 * p.display_gain**2) * b / 2 * (1 - self._rem_phi**2)
-        self._remnant = remnant
-        self._noise = None
+        self._noise = NoiseSource(1) if remnant else None
         self.variance_time_constant_s = variance_time_constant_s
         self.initial_error_variance = initial_error_variance
         self._alpha = dt / variance_time_constant_s  # 0 for an infinite time constant: fixed scaling
@@ -61,6 +72,16 @@ class StructuralPilot:
         if switch not in ("random", "0", "1"):
             raise ConfigError(f"switch must be 'random', '0' or '1', got {switch!r}")
         self._switch_mode = switch
+
+    def parameters(self) -> dict:
+        fixed = not np.isfinite(self.variance_time_constant_s)
+        return dict(dataclasses.asdict(self.model.p), remnant_gain_K=self.element.gain,
+                    remnant_variance_initial=self.initial_error_variance,
+                    remnant_variance="fixed" if fixed else f"running, time constant {self.variance_time_constant_s:g} s")
+
+    def predict(self, plant: DesignPlant) -> Prediction:
+        """The switch-averaged prediction of this axis closing `plant`."""
+        return Prediction(MODEL, complete(plant, averaged_prediction(plant, [self]).variance))
 
     def discrete_system(self, position: int) -> DiscreteSystem:
         """The exact map display[k] -> u[k] that `step` runs with the switch held in `position`
@@ -83,7 +104,6 @@ class StructuralPilot:
         return np.maximum(1, np.round(np.where(position == 1, d1, d0) / self.dt)).astype(int)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
-        self.close()
         rng_switch, rng_noise = rng.spawn(2)
         self._rng = rng_switch
         P1 = self.model.p.P1
@@ -92,29 +112,29 @@ class StructuralPilot:
         else:
             self.position = np.full(n_replicas, int(self._switch_mode))
         self._left = self._draw_dwell(self.position) if (self._switch_mode == "random" and P1 > 0) else None
-        self._noise = NoiseStream(rng_noise, (n_replicas,)) if self._remnant else None
+        if self._noise is not None:
+            self._noise.reset(rng_noise, n_replicas)
         n_in = self._PhiT.shape[0]
         self.x = np.zeros((n_replicas, n_in))
         self._prev = np.zeros(n_replicas)
-        self._rates = np.zeros((self._d1 + 1, n_replicas))
-        self._switched = np.zeros((self._d0 + 1, n_replicas))
+        self._rates.reset((n_replicas,))
+        self._switched.reset((n_replicas,))
         self._rem = np.zeros(n_replicas)
         self._var = np.full(n_replicas, self.initial_error_variance)
         self.time_in_1 = np.zeros(n_replicas)
         self._k = 0
 
     def close(self) -> None:
-        """Stop the noise worker (the loop calls this when a run ends)."""
         if self._noise is not None:
             self._noise.close()
 
     def step(self, displays: np.ndarray) -> np.ndarray:
         p, k = self.model.p, self._k
-        e = p.display_gain * displays[:, 0]
+        e = p.display_gain * (displays[:, 0] if self._offset is None else displays[:, 0] - self._offset)
         rate = (e - self._prev) / self.dt if k else np.zeros_like(e)
         self._prev = e
-        self._rates[k % (self._d1 + 1)] = rate
-        delayed_rate = self._rates[(k - self._d1) % (self._d1 + 1)]
+        self._rates.push(rate)
+        delayed_rate = self._rates.delayed(self._d1)
         if self._left is not None:
             self._left -= 1
             flip = self._left <= 0
@@ -123,14 +143,14 @@ class StructuralPilot:
                 self._left = np.where(flip, self._draw_dwell(self.position), self._left)
         self.time_in_1 += self.position
         signal = np.where(self.position == 1, p.K_edot * delayed_rate, p.K_e * e)
-        self._switched[k % (self._d0 + 1)] = signal
-        u_c = self._switched[(k - self._d0) % (self._d0 + 1)]
+        self._switched.push(signal)
+        u_c = self._switched.delayed(self._d0)
         out = self.x @ self._CT
         self.x = self.x @ self._PhiT + u_c[:, None] * self._GT
         if self._noise is not None:
             self._var += self._alpha * (e * e - self._var)
             out = out[:, 0] + self._rem
-            self._rem = self._rem_phi * self._rem + np.sqrt(self._rem_scale * self._var) * self._noise.next()
+            self._rem = self._rem_phi * self._rem + np.sqrt(self._rem_scale * self._var) * self._noise.next()[:, 0]
         else:
             out = out[:, 0]
         self._k += 1
@@ -138,36 +158,31 @@ class StructuralPilot:
 
 
 class StructuralAxesPilot:
-    """Independent single-axis structural pilots, one per display/control pair, in one block."""
+    """Independent single-axis structural pilots, one per display/control pair, in one block; built by
+    `design.design`, which keeps each axis's design, the switch-averaged prediction and the growth rate
+    of the loop for each combination of held switch positions."""
 
     name = "structural"
+    needs = Needs()
 
-    def __init__(self, axes: list[StructuralPilot], displays: tuple[str, ...], controls: tuple[str, ...]):
-        self.axes = axes
+    def __init__(self, axes: list[StructuralPilot], controls: tuple[str, ...], *, designs: tuple = (),
+                 prediction: AveragedPrediction | None = None, plant: DesignPlant | None = None,
+                 growth_rates: dict[tuple[int, ...], float] | None = None):
+        self.axes, self.controls = axes, tuple(controls)
         self.displays = tuple(dict.fromkeys(a.displays[0] for a in axes))
         self._in = [self.displays.index(a.displays[0]) for a in axes]
-        self._out = [controls.index(a.control) for a in axes]
-        self.n_controls = len(controls)
-        # filled in by `structural_design.structural_pilot`: per-axis designs, the switch-averaged
-        # prediction and the growth rate of the loop for each combination of held switch positions
-        self.designs: list = []
-        self.prediction = None
-        self.growth_rates: dict[tuple[int, ...], float] = {}
+        self._out = [self.controls.index(a.controls[0]) for a in axes]
+        self.designs, self.prediction, self._plant = designs, prediction, plant
+        self.growth_rates = growth_rates or {}
 
     def parameters(self) -> dict:
         """Per axis: the parameters flown and how the remnant is scaled (recorded in run logs)."""
-        out = {}
-        for a in self.axes:
-            fixed = not np.isfinite(a.variance_time_constant_s)
-            out[f"{a.displays[0]}->{a.control}"] = dict(
-                dataclasses.asdict(a.model.p), remnant_gain_K=a.element.gain, remnant_variance_initial=a.initial_error_variance,
-                remnant_variance="fixed" if fixed else f"running, time constant {a.variance_time_constant_s:g} s")
-        return out
+        return {f"{a.displays[0]}->{a.controls[0]}": a.parameters() for a in self.axes}
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         for axis, r in zip(self.axes, rng.spawn(len(self.axes))):
             axis.reset(r, n_replicas)
-        self._u = np.zeros((n_replicas, self.n_controls))
+        self._u = np.zeros((len(self.controls), n_replicas))
 
     def close(self) -> None:
         for axis in self.axes:
@@ -175,17 +190,16 @@ class StructuralAxesPilot:
 
     def step(self, displays: np.ndarray) -> np.ndarray:
         for axis, i, j in zip(self.axes, self._in, self._out):
-            self._u[:, j] = axis.step(displays[:, [i]])[:, 0]
-        return self._u
+            self._u[j] = axis.step(displays[:, i:i + 1])[:, 0]
+        return self._u.T
 
     def discrete_system(self, positions: tuple[int, ...]) -> DiscreteSystem:
         """Displays -> controls (task order) with each axis's switch held."""
-        sys = None
-        for axis, pos in zip(self.axes, positions):
-            s = axis.discrete_system(pos)
-            sys = s if sys is None else sys.beside(s)
-        D_in = np.zeros((len(self.axes), len(self.displays)))
-        D_in[np.arange(len(self.axes)), self._in] = 1.0
-        D_out = np.zeros((self.n_controls, len(self.axes)))
-        D_out[self._out, np.arange(len(self.axes))] = 1.0
-        return DiscreteSystem.gain(D_in).then(sys).then(DiscreteSystem.gain(D_out))
+        return route([a.discrete_system(pos) for a, pos in zip(self.axes, positions)], self._in, self._out,
+                     len(self.displays), len(self.controls))
+
+    def predict(self, plant: DesignPlant) -> Prediction:
+        """The switch-averaged prediction; the run-in follows the error-tracking loop (every switch at 0)."""
+        pred = self.prediction if plant is self._plant and self.prediction is not None else averaged_prediction(plant, self.axes)
+        decay = -self.growth_rates[(0,) * len(self.axes)] if self.growth_rates else None
+        return Prediction(MODEL, complete(plant, pred.variance), None, decay)

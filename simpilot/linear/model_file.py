@@ -1,15 +1,16 @@
-"""Aircraft TOML -> `StateSpace`.
+"""Linear-model TOML (aircraft files, disturbance filters) -> `StateSpace`.
 
-The file lists named states, inputs, noises and outputs, matrix rows as
-``[[A]]``/``[[B]]``/``[[E]]`` tables (entry key = column name), and optional
-control surfaces s = K x + Ds u with their effect columns S on the state
-derivatives. The loader forms
+The file lists named states, inputs (controls), exogenous inputs (driven by a disturbance),
+noises (white) and outputs, matrix rows as ``[[A]]``/``[[B]]``/``[[E]]`` tables (entry key =
+column name; B columns are the inputs, then the exogenous inputs), and optional control surfaces
+s = K x + Ds u with their effect columns S on the state derivatives. The loader forms
 
     A = A_direct + S K,   B = B_direct + S Ds,
     output row = sum c_x x + sum c_s s + sum c_r x'_r   (x'_r = A_r x + B_r u),
 
-refusing any unknown name, duplicate entry, non-finite value or an output
-that would differentiate a noise-driven state.
+refusing any unknown name, duplicate entry, non-finite value or an output that would
+differentiate a noise-driven state. ``[operating_point]`` gives output values at the point the
+model is taken about (outputs are reported as operating point + perturbation; absent: 0).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ import numpy as np
 
 from ..config import Section, read_toml
 from ..errors import ConfigError
-from ..statespace import Signal, StateSpace
+from ..signals import Signal
+from .statespace import StateSpace
 
 
 @dataclass(frozen=True)
@@ -35,14 +37,16 @@ class ReferenceRow:
 
 
 @dataclass(frozen=True)
-class Aircraft:
-    """A linear aircraft model with its provenance and the seed's printed reference values."""
+class ModelFile:
+    """A linear model with its provenance and the seed's printed reference values."""
 
     name: str
     source: str
     path: Path
     text: str
-    model: StateSpace
+    model: StateSpace  # inputs: the controls, then the exogenous inputs
+    n_exogenous: int
+    operating_point: dict[str, float]
     reference_eigenvalues: np.ndarray | None = None
     reference_eigenvalues_source: str = ""
     reference_B: list[ReferenceRow] = field(default_factory=list)
@@ -60,14 +64,16 @@ def _coefficients(sec: Section, key: str, known: dict[str, int], what: str) -> d
     """An inline table name -> coefficient, with names checked against `known`."""
     if not sec.has(key):
         return {}
-    table = sec.section(key)
+    values = _coefficients_by_name(sec.section(key), list(known), what)
+    return {known[k]: v for k, v in values.items()}
+
+
+def _coefficients_by_name(table: Section, known: list[str], what: str) -> dict[str, float]:
     values = table.numbers_except(())
     bad = [k for k in values if k not in known]
     if bad:
-        raise ConfigError(
-            f"{table.where}: unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(known)}"
-        )
-    return {known[k]: v for k, v in values.items()}
+        raise ConfigError(f"{table.where}: unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(known)}")
+    return values
 
 
 class _Rows:
@@ -100,15 +106,22 @@ class _Rows:
             self.M[i, j] = value
 
 
-def load_aircraft(path: str | Path) -> Aircraft:
-    """Read and compose an aircraft file; every inconsistency is a ConfigError naming the entry."""
+def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: bool = False) -> ModelFile:
+    """Read and compose a linear-model file; every inconsistency is a ConfigError naming the entry.
+    A vehicle has controls and exogenous inputs but no white noise; a disturbance filter has noise only."""
     root, text = read_toml(path)
     meta = root.section("model")
     states = _signals(root, "states")
-    inputs = _signals(root, "inputs")
+    exogenous = _signals(root, "exogenous")
+    inputs = _signals(root, "inputs") + exogenous
     noises = _signals(root, "noises")
     if not states:
         raise ConfigError(f"{root.where}: no [[states]]")
+    if not has_controls and inputs:
+        raise ConfigError(f"{root.where}: a disturbance filter has no [[inputs]] or [[exogenous]]")
+    if not has_noise and noises:
+        raise ConfigError(f"{root.where}: a vehicle has no white-noise [[noises]] (a disturbance drives it "
+                          "through [[exogenous]] inputs)")
     sx = {s.name: i for i, s in enumerate(states)}
     su = {s.name: i for i, s in enumerate(inputs)}
     sw = {s.name: i for i, s in enumerate(noises)}
@@ -186,6 +199,8 @@ def load_aircraft(path: str | Path) -> Aircraft:
         model = StateSpace(A_full, B_full, C, D, E.M, states, inputs, tuple(outputs), noises)
     except ConfigError as exc:
         raise ConfigError(f"{root.where}: {exc}") from None
+    trim = root.section("operating_point", default_empty=True).section("outputs", default_empty=True)
+    operating_point = _coefficients_by_name(trim, [o.name for o in outputs], "output")
 
     ref = root.section("reference", default_empty=True)
     eig = None
@@ -204,12 +219,14 @@ def load_aircraft(path: str | Path) -> Aircraft:
         st = sec.section("states", default_empty=True).numbers_except(())
         ip = sec.section("inputs", default_empty=True).numbers_except(())
         ref_out.append(ReferenceRow(sec.string("name"), sec.string("source", ""), st, ip))
-    return Aircraft(
+    return ModelFile(
         name=meta.string("name"),
         source=meta.string("source", ""),
         path=Path(path),
         text=text,
         model=model,
+        n_exogenous=len(exogenous),
+        operating_point=operating_point,
         reference_eigenvalues=eig,
         reference_eigenvalues_source=ref.string("eigenvalues_source", ""),
         reference_B=ref_B,

@@ -30,7 +30,8 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import register_schema
 
-from .errors import ConfigError, SimpilotError
+from ..blocks import Stream
+from ..errors import ConfigError, SimpilotError
 
 _FD = descriptor_pb2.FieldDescriptorProto
 _CODE = {_FD.TYPE_DOUBLE: (1, "<f8", 8), _FD.TYPE_FIXED32: (5, "<u4", 4)}
@@ -102,21 +103,24 @@ def _encode(fields: list[Field], count: int, columns: dict[str, np.ndarray]) -> 
 
 
 class McapLog:
-    """Loop sink writing every signal of every replica at every tick."""
+    """Loop sink writing every signal of every replica at every tick to PATH.partial; `finish` moves
+    the finalised log into place, `abort` (or `close` before `finish`) removes it."""
 
-    columns = None
+    signals = None
 
-    def __init__(self, path: str | Path, signal_names: list[str], dt_s: float, n_replicas: int,
-                 block_ticks: int = 100):
+    def __init__(self, path: str | Path, block_ticks: int = 100):
         self.path = Path(path)
         self.partial = self.path.with_name(self.path.name + ".partial")
-        self.dt_s = dt_s
-        self.n_replicas = n_replicas
-        self._fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False), ("replica", _FD.TYPE_FIXED32, True)]
-        self._fields += [(name, _FD.TYPE_DOUBLE, True) for name in signal_names]
-        cls = _message_class("Signals", self._fields)
-        self.signal_names = signal_names
         self._block_ticks = block_ticks
+        self._file = None
+
+    def start(self, stream: Stream) -> None:
+        self.dt_s = stream.dt_s
+        self.n_replicas = stream.n_replicas
+        self._fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False), ("replica", _FD.TYPE_FIXED32, True)]
+        self._fields += [(name, _FD.TYPE_DOUBLE, True) for name in stream.names]
+        cls = _message_class("Signals", self._fields)
+        self.signal_names = stream.names
         self._pending: list[tuple[int, np.ndarray]] = []
         self.n_ticks = 0
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -126,11 +130,11 @@ class McapLog:
         self._channel = self._writer.register_channel(
             topic=SIGNALS_TOPIC, message_encoding=MessageEncoding.Protobuf,
             schema_id=register_schema(self._writer, cls),
-            metadata={"values_per_field": str(n_replicas), "repeated_fields": "one value per replica"},
+            metadata={"values_per_field": str(self.n_replicas), "repeated_fields": "one value per replica"},
         )
 
     def record(self, k: int, signals: np.ndarray) -> None:
-        self._pending.append((k, signals.copy()))
+        self._pending.append((k, signals.T.copy()))  # (signals, replicas): a field's values in a row
         if len(self._pending) >= self._block_ticks:
             self._flush()
 
@@ -144,10 +148,10 @@ class McapLog:
         if not self._pending:
             return
         ticks = np.array([k for k, _ in self._pending])
-        values = np.stack([s for _, s in self._pending])  # (ticks, replicas, signals)
+        values = np.stack([s for _, s in self._pending])  # (ticks, signals, replicas)
         columns = {"time_s": ticks * self.dt_s,
-                   "replica": np.broadcast_to(np.arange(self.n_replicas, dtype=np.uint32), values.shape[:2])}
-        columns.update({name: values[:, :, j] for j, name in enumerate(self.signal_names)})
+                   "replica": np.broadcast_to(np.arange(self.n_replicas, dtype=np.uint32), (len(ticks), self.n_replicas))}
+        columns.update({name: values[:, j] for j, name in enumerate(self.signal_names)})
         data, size, _ = _encode(self._fields, self.n_replicas, columns)
         self._write(self._channel, ticks, data, size)
         self.n_ticks += len(ticks)
@@ -172,15 +176,23 @@ class McapLog:
         self._writer.add_metadata(METADATA_NAME, meta)
         self._writer.finish()
         self._file.close()
+        self._file = None
         os.replace(self.partial, self.path)
         return self.path
 
     def abort(self) -> None:
         """Drop the unfinished log: nothing half-written is left looking like a result."""
         try:
-            self._file.close()
+            if self._file is not None:
+                self._file.close()
         finally:
+            self._file = None
             self.partial.unlink(missing_ok=True)
+
+    def close(self) -> None:
+        """Abort a log that was started but not finished; nothing after `finish`."""
+        if self._file is not None:
+            self.abort()
 
 
 @dataclass(frozen=True)

@@ -28,17 +28,15 @@ the closed-loop neuromuscular roots; the equivalent error-injected remnant is Eq
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from scipy import signal
 
-from ..analysis import Margins, loop_margins
-from ..config import check_number, read_toml
-from ..errors import ConfigError
+from ...analysis import Margins, loop_margins
+from ...errors import NumericalError
 
 
-def _poly(p) -> np.ndarray:
+def polynomial(p) -> np.ndarray:
     return np.atleast_1d(np.asarray(p, float))
 
 
@@ -79,44 +77,6 @@ class HessCase:
     params: StructuralParameters
 
 
-def read_cases(path: str | Path) -> tuple[list[HessCase], dict]:
-    """Table 1 cases and the experiment settings of a structural-model data file."""
-    root, _ = read_toml(path)
-    fixed = root.section("model")
-    common = dict(
-        K1=fixed.number("K1", positive=True), tau_0_s=fixed.number("tau_0_s", nonnegative=True),
-        tau_1_s=fixed.number("tau_1_s", nonnegative=True), omega_n_rad_s=fixed.number("omega_n_rad_s", positive=True),
-        zeta_n=fixed.number("zeta_n", positive=True), rho=fixed.number("rho", nonnegative=True),
-        display_gain=fixed.number("display_gain", positive=True),
-    )
-    cases = []
-    for c in root.sections("cases"):
-        num, den = c.data.get("num"), c.data.get("den")
-        if not (isinstance(num, list) and isinstance(den, list) and num and den):
-            raise ConfigError(f"{c.where}: 'num' and 'den' must be non-empty coefficient lists")
-        num = [check_number(v, f"{c.where}: num") for v in num]
-        den = [check_number(v, f"{c.where}: den") for v in den]
-        if len(np.trim_zeros(num, "f")) > len(np.trim_zeros(den, "f")):
-            raise ConfigError(f"{c.where}: controlled element is improper (num degree > den degree)")
-        p1 = c.number("P1", nonnegative=True)
-        if p1 > 1:
-            raise ConfigError(f"{c.where}: P1 = {p1} is a probability and must be <= 1")
-        params = StructuralParameters(
-            k=c.integer("k", minimum=0), K_e=c.number("K_e"), K_edot=c.number("K_edot"), K2=c.number("K2"),
-            P1=p1, T1_s=c.number("T1_s", positive=True), **common,
-        )
-        gain = c.data.get("gain", 1.0)
-        auto = gain == "auto"
-        element = ControlledElement(c.string("name"), 1.0 if auto else c.number("gain", positive=True),
-                                    _poly(num), _poly(den))
-        if auto:
-            element = auto_gain(element, params)
-        cases.append(HessCase(c.string("name"), element, params))
-    if not cases:
-        raise ConfigError(f"{root.where}: no [[cases]]")
-    return cases, root.section("experiment").data
-
-
 #: readings of the unprinted Fig. 1: (Y_m form, topology). "rate"/"parallel" is the one used.
 Y_M_FORMS = {
     "rate": "K2 s / (s + 1/T2)^k",
@@ -136,13 +96,13 @@ class StructuralModel:
         self.p = p
         a = 1.0 / p.T1_s
         w, z = p.omega_n_rad_s, p.zeta_n
-        self.pn = (_poly([w * w]), _poly([1.0, 2 * z * w, w * w]))
-        self.f = (_poly([p.K1, 0.0]), _poly([1.0, a]))
-        lag = np.poly([-a] * p.k) if p.k else _poly([1.0])
+        self.pn = (polynomial([w * w]), polynomial([1.0, 2 * z * w, w * w]))
+        self.f = (polynomial([p.K1, 0.0]), polynomial([1.0, a]))
+        lag = np.poly([-a] * p.k) if p.k else polynomial([1.0])
         self.m = {
-            "rate": (_poly([p.K2, 0.0]), lag),
-            "position": (_poly([p.K2]), lag),
-            "numerator": (p.K2 * lag, np.poly([0.0] * p.k) if p.k else _poly([1.0])),
+            "rate": (polynomial([p.K2, 0.0]), lag),
+            "position": (polynomial([p.K2]), lag),
+            "numerator": (p.K2 * lag, np.poly([0.0] * p.k) if p.k else polynomial([1.0])),
         }[y_m_form]
         self.topology = topology
 
@@ -311,10 +271,10 @@ def auto_gain(element: ControlledElement, params: StructuralParameters) -> Contr
     N, D, tau = StructuralModel(params).loop_tf(element, 0)
     intervals = critical_gains(params.K_e * N, D, tau)  # intervals of the gain multiplier
     if not intervals:
-        raise ConfigError(f"{element.name}: the error loop is unstable for every controlled-element gain")
+        raise NumericalError(f"{element.name}: the error loop is unstable for every controlled-element gain")
     finite = [iv for iv in intervals if np.isfinite(iv[1])]
     if not finite:
-        raise ConfigError(f"{element.name}: the error loop is stable for all gains; give the gain explicitly")
+        raise NumericalError(f"{element.name}: the error loop is stable for all gains; give the gain explicitly")
     lo, hi = finite[-1]
     best = float(np.sqrt(lo * hi) if lo > 0 else hi / 2)
     return ControlledElement(element.name, best, element.num, element.den)

@@ -1,0 +1,155 @@
+"""The block protocols: every vehicle, disturbance, pilot and sink the loop runs follows one of these.
+
+Contracts shared by every block:
+
+* Arrays passed between blocks are floats shaped (n_replicas, n_columns), columns in the order the
+  block declares; one call serves 1 or 1,000 replicas.
+* Lifecycle: a block is built (read and designed) once; `reset(rng, n_replicas)` starts a run, and
+  may be called again to start another; `close()` releases what a run holds (worker threads), and
+  is safe twice and before any reset. The same generator state gives the same numbers.
+* Names are `Signal`s with units, unique within the block; `parameters()` is a JSON-serialisable
+  dict of what the block derived or drew (recorded in the run's log).
+
+`tests/test_conformance.py` checks every registered block against these contracts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, Sequence
+
+import numpy as np
+
+from .errors import SimulationError
+from .signals import Signal
+
+if TYPE_CHECKING:
+    from .linear.discrete import DiscreteSystem
+    from .plant import DesignPlant, DisturbanceModel, VehicleModel
+    from .prediction import Prediction
+
+#: any signal or state beyond this magnitude means the closed loop has diverged
+DIVERGENCE_LIMIT = 1e6
+
+
+class Vehicle(Protocol):
+    """What is flown: states integrated from the controls and the exogenous (disturbance) inputs."""
+
+    name: str
+    input_signals: tuple[Signal, ...]      # the controls `advance` takes, in this order
+    exogenous_signals: tuple[Signal, ...]  # the disturbance signals it takes (w), in this order
+    output_signals: tuple[Signal, ...]     # everything `outputs` can give
+
+    def observe(self, names: Sequence[str]) -> None:
+        """The outputs `outputs` returns from now on, in this order (before `reset`)."""
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        """Every replica at the operating point."""
+
+    def outputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The observed outputs at the current tick, in absolute units, with controls u and exogenous
+        inputs w applied at it: (n_replicas, n_observed)."""
+
+    def advance(self, u: np.ndarray, w: np.ndarray) -> None:
+        """One tick with u and w held over it, by the vehicle's own integration and sub-steps; raises
+        SimulationError naming the replica and the cause when the vehicle fails."""
+
+    def design_model(self) -> "VehicleModel":
+        """The linear model pilots are designed on, about the operating point the vehicle starts at."""
+
+    def parameters(self) -> dict: ...
+
+    def close(self) -> None: ...
+
+
+class Disturbance(Protocol):
+    """A forcing function: outputs that drive displays (the reticle) or the vehicle (gusts)."""
+
+    name: str
+    output_signals: tuple[Signal, ...]
+
+    def observe(self, names: Sequence[str]) -> None:
+        """The outputs `outputs` returns from now on, in this order (before `reset`)."""
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None: ...
+
+    def outputs(self) -> np.ndarray:
+        """The observed outputs at the current tick: (n_replicas, n_observed)."""
+
+    def advance(self) -> None: ...
+
+    def design_model(self) -> "DisturbanceModel":
+        """The shaping filter a pilot models it by, and the form it is flown in (for predictions)."""
+
+    def parameters(self) -> dict: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class Needs:
+    """What a pilot requires of a run (checked by the loop, not guessed)."""
+
+    realtime: bool = False            # ticks paced to the wall clock (a person)
+    max_replicas: int | None = None   # how many replicas one run may hold (a person: 1)
+
+
+class Pilot(Protocol):
+    """Closes the loop: displays at tick k in, controls held over [t_k, t_k+1) out."""
+
+    name: str
+    displays: tuple[str, ...]  # signals `step` receives, in this order
+    controls: tuple[str, ...]  # vehicle inputs `step` returns, in this order
+    needs: Needs
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None: ...
+
+    def step(self, displays: np.ndarray) -> np.ndarray:
+        """(n_replicas, len(displays)) -> (n_replicas, len(controls)); the returned array may be reused
+        by the next call."""
+
+    def predict(self, plant: "DesignPlant") -> "Prediction | None":
+        """The pilot model's steady-state predictions for `plant`, or None when it has none."""
+
+    def parameters(self) -> dict: ...
+
+    def close(self) -> None: ...
+
+
+class LinearPilot(Pilot, Protocol):
+    dt: float  # the tick its discrete system is exact at
+
+    def discrete_system(self) -> "DiscreteSystem":
+        """The exact map displays[k] (then any unit white noises) -> controls[k] that `step` runs."""
+
+
+@dataclass(frozen=True)
+class Stream:
+    """What a sink is told before the first tick."""
+
+    names: tuple[str, ...]  # the columns of every `record`, in order
+    units: tuple[str, ...]
+    n_replicas: int
+    dt_s: float
+
+
+class Sink(Protocol):
+    """Receives the signals of every tick (scores, logs, viewers)."""
+
+    signals: tuple[str, ...] | None  # the signals it reads, or None for every signal of the run
+
+    def start(self, stream: Stream) -> None: ...
+
+    def record(self, k: int, values: np.ndarray) -> None:
+        """values: (n_replicas, len(stream.names)) at tick k; copy what is kept."""
+
+    def close(self) -> None: ...
+
+
+def check_divergence(values: np.ndarray, names: Sequence[str], t_s: float, what: str = "signal") -> None:
+    """SimulationError naming the first replica and column that is non-finite or beyond DIVERGENCE_LIMIT."""
+    bad = ~np.isfinite(values) | (np.abs(values) > DIVERGENCE_LIMIT)
+    if bad.any():
+        replica, col = np.argwhere(bad)[0]
+        raise SimulationError(f"{what} {names[col]!r} of replica {replica} diverged at t = {t_s:.2f} s "
+                              f"(value {values[replica, col]:.3g}): the closed loop is unstable")

@@ -1,0 +1,200 @@
+"""The pilot-vehicle loop as a linear system: its exact discrete statistics, and its frequency-domain
+statistics in continuous time.
+
+**Exact discrete loop** (`discrete_loop`): the design plant at the loop rate (`DesignPlant.discrete`)
+closed by a linear pilot's `discrete_system()`, tick by tick as the loop runs it:
+
+    y[k]      = displays of (x_v[k], x_d[k], u[k-1])   (feedthrough sees the control held since the last tick)
+    u[k]      = C_c x_c[k] + D_c [y[k]; n_p[k]]        (n_p: the pilot's unit white noises)
+    x_c[k+1]  = Phi_c x_c[k] + G_c [y[k]; n_p[k]]
+    x_v[k+1]  = Phi_v x_v[k] + G_u u[k] + G_d x_d[k]
+    x_d[k+1]  = Phi_d x_d[k] + L_d n_d[k]               (filtered noise; under a sum of sines x_d[k] is exogenous)
+
+as s[k+1] = M s[k] + N n[k] + B_e x_d[k], signal[k] = H s[k] + J n[k] + J_e x_d[k]. Stationary mean
+squares: P = M P M' + N N' for the noises, plus, per sine x_d[k] = Im(g e^{j w k dt}), the steady-state
+response (whole periods: the sines' powers add). Only states reachable from the inputs through the
+nonzero pattern of M are kept; the others stay exactly zero from the zero start.
+
+**Frequency-domain loop** (`FrequencyLoop`): u = Y(jw) e + n, e = P_ed x_d + P_eu u (the pilot's
+displays), every signal s = P_sd x_d + P_su u, with n a remnant injected at the controls:
+per unit x_d, T_d = P_sd + P_su S Y P_ed; per unit n, T_n = P_su S; S = (I - Y P_eu)^-1. Mean squares
+(1/pi) int_0^inf of the two-sided spectra on a log grid, or the sum over the sines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.linalg
+
+from .errors import NumericalError
+from .linear.discrete import DiscreteSystem
+from .plant import DesignPlant
+
+#: frequency grid of the continuous-time integrals (rad/s): a remnant falling as w^-2 beyond its
+#: neuromuscular corner is negligible past 1e4 rad/s; below 1e-4 rad/s a spectrum flat at S(0) leaves
+#: out S(0) 1e-4 / pi of the variance (2e-4 of the F-14 reticle's)
+OMEGA = np.logspace(-4, 4, 40001)
+
+
+@dataclass(frozen=True)
+class DiscreteLoop:
+    """s[k+1] = M s[k] + N n[k] + B_e x_d[k],  signal[k] = H s[k] + J n[k] + J_e x_d[k], n ~ N(0, I)."""
+
+    dt_s: float
+    names: tuple[str, ...]
+    M: np.ndarray
+    N: np.ndarray
+    B_e: np.ndarray
+    H: np.ndarray
+    J: np.ndarray
+    J_e: np.ndarray
+    sines_omega: np.ndarray | None = None  # the forcing sines, with their x_d amplitudes g (one per row)
+    sine_amplitudes: np.ndarray | None = None
+
+    def spectral_radius(self) -> float:
+        return float(np.max(np.abs(np.linalg.eigvals(self.M)), initial=0.0))
+
+    def slowest_decay_per_s(self) -> float:
+        """-ln(spectral radius) / dt: the decay rate of the loop's slowest reachable mode."""
+        rho = self.spectral_radius()
+        return float("inf") if rho == 0 else float(-np.log(rho) / self.dt_s)
+
+    def mean_squares(self) -> dict[str, float]:
+        """Stationary E[signal^2]: the noises by the discrete Lyapunov equation, plus each sine's
+        steady-state response to x_d[k] = Im(g e^{j w k dt})."""
+        rho = self.spectral_radius()
+        if rho >= 1:
+            raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
+        P = scipy.linalg.solve_discrete_lyapunov(self.M, self.N @ self.N.T) if self.M.size else self.M
+        ms = np.einsum("ij,jk,ik->i", self.H, P, self.H) + np.einsum("ij,ij->i", self.J, self.J)
+        ms = np.maximum(ms, 0.0)
+        if self.sines_omega is not None:
+            eye = np.eye(self.M.shape[0])
+            for w, g in zip(self.sines_omega, self.sine_amplitudes):
+                z = np.exp(1j * w * self.dt_s)
+                s = np.linalg.solve(z * eye - self.M, self.B_e @ g) if self.M.size else np.zeros(0)
+                ms = ms + np.abs(self.H @ s + self.J_e @ g) ** 2 / 2
+        return dict(zip(self.names, map(float, ms)))
+
+
+def _blocks(sizes: dict[str, int]) -> tuple[dict[str, slice], int]:
+    """Consecutive slices of the given sizes, and the total size."""
+    out, o = {}, 0
+    for key, size in sizes.items():
+        out[key] = slice(o, o + size)
+        o += size
+    return out, o
+
+
+def discrete_loop(plant: DesignPlant, displays: Sequence[str], pilot: DiscreteSystem, dt: float) -> DiscreteLoop:
+    """The exact discrete loop of `plant` closed by the pilot map displays (then unit noises) -> controls
+    (the plant's controls, in order)."""
+    p = plant.discrete(dt)
+    sines = plant.sines is not None
+    Cy_v, Cy_d, Dy_u = p.rows(displays)
+    hold = bool(np.any(Dy_u))
+    nv, nd, m, ny = p.Phi_v.shape[0], p.Phi_d.shape[0], p.G_u.shape[1], len(displays)
+    if pilot.D.shape[0] != m or pilot.G.shape[1] - pilot.noise_inputs != ny:
+        raise NumericalError(f"the pilot map takes {pilot.G.shape[1] - pilot.noise_inputs} displays and gives "
+                             f"{pilot.D.shape[0]} controls; the loop has {ny} and {m}")
+    nn_p = pilot.noise_inputs
+    st, ns = _blocks({"v": nv, "d": 0 if sines else nd, "up": m if hold else 0, "c": pilot.n_states})
+    nz, nn = _blocks({"d": 0 if sines else nd, "p": nn_p})
+    G_y, G_n = pilot.G[:, :ny], pilot.G[:, ny:]
+    D_y, D_n = pilot.D[:, :ny], pilot.D[:, ny:]
+    # displays y[k] over s and over the exogenous x_d; controls u[k] over s, n and x_d
+    Ys, Ye = np.zeros((ny, ns)), (Cy_d if sines else np.zeros((ny, nd)))
+    Ys[:, st["v"]] = Cy_v
+    Ys[:, st["d"]] = 0.0 if sines else Cy_d
+    Ys[:, st["up"]] = Dy_u if hold else 0.0
+    Us, Ue, Un = D_y @ Ys, D_y @ Ye, np.zeros((m, nn))
+    Us[:, st["c"]] += pilot.C
+    Un[:, nz["p"]] = D_n
+    M, N, B_e = np.zeros((ns, ns)), np.zeros((ns, nn)), np.zeros((ns, nd))
+    M[st["v"], st["v"]] = p.Phi_v
+    M[st["v"]] += p.G_u @ Us
+    N[st["v"]] = p.G_u @ Un
+    B_e[st["v"]] = p.G_u @ Ue + (p.G_d if sines else 0.0)
+    if not sines:
+        M[st["v"], st["d"]] += p.G_d
+        M[st["d"], st["d"]] = p.Phi_d
+        N[st["d"], nz["d"]] = p.L_d
+    if hold:
+        M[st["up"]], N[st["up"]], B_e[st["up"]] = Us, Un, Ue
+    M[st["c"], st["c"]] += pilot.Phi
+    M[st["c"]] += G_y @ Ys
+    N[st["c"], nz["p"]] = G_n
+    B_e[st["c"]] = G_y @ Ye
+    H = np.zeros((len(p.names), ns))
+    H[:, st["v"]] = p.C_v
+    H[:, st["d"]] = 0.0 if sines else p.C_d
+    H += p.D_u @ Us
+    J, J_e = p.D_u @ Un, p.D_u @ Ue + (p.C_d if sines else 0.0)
+    keep = _reachable(M, np.hstack([N, B_e]))
+    forcing = (plant.sines.omega_rad_s, plant.disturbance.state_amplitudes) if sines else (None, None)
+    return DiscreteLoop(dt, p.names, M[np.ix_(keep, keep)], N[keep], B_e[keep], H[:, keep], J, J_e, *forcing)
+
+
+def _reachable(M: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Indices of the states an input reaches through the nonzero pattern of M (the rest stay 0)."""
+    reach = np.any(inputs != 0, axis=1)
+    link = (M != 0).astype(float)
+    while True:
+        grown = reach | (link @ reach > 0)
+        if np.array_equal(grown, reach):
+            return np.flatnonzero(reach)
+        reach = grown
+
+
+class FrequencyLoop:
+    """The design plant closed by a describing function Y(jw): (n_omega, n_controls, n_displays)."""
+
+    #: the grid of the integrals
+    omega = OMEGA
+
+    def __init__(self, plant: DesignPlant, displays: Sequence[str], describing_function: Callable[[np.ndarray], np.ndarray]):
+        self.plant, self.displays, self.Y = plant, tuple(displays), describing_function
+        mdl, nd = plant.model, plant.n_disturbance
+        self.names = mdl.output_names + list(plant.controls)
+        self._A_v, self._A_vd, self._B_v = mdl.A[nd:, nd:], mdl.A[nd:, :nd], mdl.B[nd:]
+        self._C_v, self._C_d, self._D = mdl.C[:, nd:], mdl.C[:, :nd], mdl.D
+        self._disp = mdl.output_index(list(displays))
+
+    def transfers(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T_d, T_n): every signal (outputs, then controls) per unit disturbance state and per unit
+        remnant of each control, shapes (n_omega, n_signals, n_d) and (n_omega, n_signals, n_controls)."""
+        n_u, nv = self._B_v.shape[1], self._A_v.shape[0]
+        s = 1j * np.asarray(omega, float)[:, None, None]
+        R = np.linalg.solve(s * np.eye(nv) - self._A_v, np.concatenate([self._B_v, self._A_vd], axis=1)[None])
+        Pyu, Pyd = self._C_v @ R[:, :, :n_u] + self._D, self._C_v @ R[:, :, n_u:] + self._C_d
+        Y = self.Y(np.asarray(omega, float))
+        S = np.linalg.inv(np.eye(n_u) - Y @ Pyu[:, self._disp])  # u = S (Y P_ed x_d + n)
+        Tud = S @ Y @ Pyd[:, self._disp]
+        return (np.concatenate([Pyd + Pyu @ Tud, Tud], axis=1), np.concatenate([Pyu @ S, S], axis=1))
+
+    @cached_property
+    def _on_grid(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.transfers(OMEGA)
+
+    def disturbance_mean_squares(self) -> np.ndarray:
+        """E[s^2] of every signal from the disturbance alone: the sum over the sines of |T_d g|^2 / 2,
+        or (1/pi) int_0^inf |T_d H_x|^2 W dw for the filtered noise (H_x the filter's state response)."""
+        dist = self.plant.disturbance
+        if dist.sines is not None:
+            T_d, _ = self.transfers(dist.sines.omega_rad_s)
+            return np.sum(np.abs(np.einsum("fsd,fd->fs", T_d, dist.state_amplitudes)) ** 2, axis=0) / 2
+        T_d, _ = self._on_grid
+        f = dist.filter
+        H_x = np.array([f.state_response(x) for x in OMEGA])
+        return np.trapezoid(np.abs(np.einsum("fsd,fd->fs", T_d, H_x)) ** 2 * f.intensity * OMEGA[:, None],
+                            np.log(OMEGA), axis=0) / np.pi
+
+    def remnant_mean_squares(self, spectra: np.ndarray) -> np.ndarray:
+        """E[s^2] of every signal per remnant source: spectra (n_omega on `omega`, n_controls) are the
+        two-sided PSDs injected at each control; returns (n_signals, n_controls)."""
+        _, T_n = self._on_grid
+        return np.trapezoid(np.abs(T_n) ** 2 * spectra[:, None, :] * OMEGA[:, None, None], np.log(OMEGA), axis=0) / np.pi

@@ -1,0 +1,88 @@
+"""A shaping filter: white noise through a stable linear filter (seed 000 Sec. 3: the reticle).
+
+The filter x_d' = A x_d + E w, outputs C x_d, w white with two-sided intensity W. Its
+`output` r = c x_d (the signal a sum of sines reproduces) has the two-sided spectrum
+S(omega) = W |c (j omega I - A)^-1 E|^2 and the variance (1/pi) int_0^inf S d omega = c X c',
+A X + X A' + E W E' = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy import integrate, optimize
+
+from ..errors import ConfigError
+from ..linear.statespace import StateSpace, stationary_covariance
+
+if TYPE_CHECKING:
+    from .sines import SinesDesign
+
+
+@dataclass(frozen=True)
+class ShapingFilter:
+    """`model` (states, one white-noise input, outputs; no inputs), noise intensity W, and the output r."""
+
+    model: StateSpace
+    intensity: float
+    output: str
+
+    def __post_init__(self) -> None:
+        if self.model.B.shape[1] or self.model.E.shape[1] != 1:
+            raise ConfigError("a shaping filter has one white-noise input and no control inputs")
+        if np.max(np.linalg.eigvals(self.model.A).real) >= 0:
+            raise ConfigError("the shaping filter is not stable")
+        self.model.output_index([self.output], "filter output")
+
+    @property
+    def A(self) -> np.ndarray:
+        return self.model.A
+
+    @property
+    def E(self) -> np.ndarray:
+        return self.model.E
+
+    @property
+    def c(self) -> np.ndarray:
+        return self.model.C[self.model.output_index([self.output])[0]]
+
+    def state_response(self, omega_rad_s: float) -> np.ndarray:
+        """(j omega I - A)^-1 E: the state response to a unit complex exponential input."""
+        n = self.A.shape[0]
+        return np.linalg.solve(1j * omega_rad_s * np.eye(n) - self.A, self.E[:, 0])
+
+    def spectrum(self, omega_rad_s: float) -> float:
+        """Two-sided power spectral density of r, (unit of r)^2 s / rad."""
+        return self.intensity * abs(self.c @ self.state_response(omega_rad_s)) ** 2
+
+    def variance(self) -> float:
+        """Var r = c X c' with A X + X A' + E W E' = 0."""
+        X = stationary_covariance(self.A, self.E, np.array([[self.intensity]]))
+        return float(self.c @ X @ self.c)
+
+    def band_power(self, lo: float, hi: float) -> float:
+        """(1/pi) int_lo^hi S(omega) d omega: variance carried by the band [lo, hi]."""
+        val, _ = integrate.quad(self.spectrum, lo, hi, limit=200, epsabs=1e-14, epsrel=1e-10)
+        return val / np.pi
+
+    def band_edge(self, power_fraction: float) -> float:
+        """Frequency below which `power_fraction` of the variance lies."""
+        total = self.variance()
+        f = lambda w: self.band_power(0.0, w) - power_fraction * total  # noqa: E731
+        hi = 1.0
+        while f(hi) < 0:
+            hi *= 2.0
+        return optimize.brentq(f, 1e-9, hi, xtol=1e-10)
+
+
+@dataclass(frozen=True)
+class DisturbanceModel:
+    """A disturbance as a pilot models it: the shaping filter, with, when it is flown as a sum of sines,
+    those sines and the filter's state amplitudes g_i under them (periodic steady state
+    x_d(t) = sum_i Im[g_i e^{j(w_i t + phi_i)}])."""
+
+    filter: ShapingFilter
+    sines: "SinesDesign | None" = None
+    state_amplitudes: np.ndarray | None = None

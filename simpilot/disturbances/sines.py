@@ -1,0 +1,127 @@
+"""A sum of sines that stands in for a shaping filter's output (seed 000 Sec. 3: 13 sines for the reticle).
+
+Each sine sits at an integer multiple of 2 pi / T_m and takes the power of the filter's spectrum
+over the band it stands for, so the total variance equals the filter's. The filter's states are
+set to their periodic steady state under the sines, so every output of the filter (the pipper and
+its rate) is consistent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..signals import Signal
+from .shaping_filter import DisturbanceModel, ShapingFilter
+
+
+@dataclass(frozen=True)
+class SinesDesign:
+    """Sines at omega_i = k_i 2 pi / T_m with amplitudes a_i = sqrt(2 P_i)."""
+
+    harmonics: np.ndarray
+    omega_rad_s: np.ndarray
+    amplitude: np.ndarray
+    band_edges_rad_s: np.ndarray
+    period_s: float
+
+    @property
+    def variance(self) -> float:
+        return float(np.sum(self.amplitude**2) / 2.0)
+
+
+def design_sines(
+    filt: ShapingFilter, n_sines: int, period_s: float, band_power_fraction: float
+) -> SinesDesign:
+    """Spread `n_sines` distinct harmonics of 2 pi / T_m log-uniformly from the first harmonic
+    to the band edge holding `band_power_fraction` of the filter's variance; each sine takes
+    the filter power between the geometric midpoints to its neighbours (first band from 0,
+    last band to infinity)."""
+    if n_sines < 1:
+        raise ConfigError(f"n_sines must be >= 1, got {n_sines}")
+    if not 0 < band_power_fraction < 1:
+        raise ConfigError(f"band_power_fraction must be in (0, 1), got {band_power_fraction}")
+    w0 = 2 * np.pi / period_s
+    k_top = max(n_sines, int(np.ceil(filt.band_edge(band_power_fraction) / w0)))
+    grid = np.geomspace(1.0, k_top, n_sines)
+    k = np.zeros(n_sines, dtype=int)
+    for i, g in enumerate(grid):
+        k[i] = max(int(round(g)), k[i - 1] + 1 if i else 1)
+    omega = k * w0
+    edges = np.concatenate([[0.0], np.sqrt(omega[:-1] * omega[1:]), [np.inf]])
+    power = np.array([filt.band_power(edges[i], edges[i + 1]) for i in range(n_sines)])
+    return SinesDesign(k, omega, np.sqrt(2.0 * power), edges, period_s)
+
+
+def state_amplitudes(filt: ShapingFilter, design: SinesDesign) -> np.ndarray:
+    """g_i = a_i H_x(j w_i) / (c H_x(j w_i)), shape (n_sines, n_states): the filter's steady-state
+    state amplitudes under the sines, so that x_d(t) = sum_i Im[g_i e^{j(w_i t + phi_i)}] and
+    c x_d(t) = sum_i a_i sin(w_i t + phi_i)."""
+    return np.array([a * filt.state_response(w) / (filt.c @ filt.state_response(w))
+                     for a, w in zip(design.amplitude, design.omega_rad_s)])
+
+
+def crest_factor(design: SinesDesign, phases: np.ndarray, n_points: int = 8192) -> float:
+    """max |r| / rms r over one period T_m for one set of phases."""
+    t = np.linspace(0.0, design.period_s, n_points, endpoint=False)
+    r = np.sin(np.outer(t, design.omega_rad_s) + phases) @ design.amplitude
+    return float(np.max(np.abs(r)) / np.sqrt(np.mean(r**2)))
+
+
+class SumOfSines:
+    """The filter's outputs in periodic steady state under the sines (a Disturbance block):
+
+    x_d(t) = sum_i Im[g_i e^{j(omega_i t + phi_i)}], so r(t) = c x_d(t) = sum_i a_i sin(omega_i t + phi_i)
+    exactly and every output C x_d is consistent with it (e.g. the pipper rate is r'). Phases are
+    uniform on [0, 2 pi), drawn per replica at reset.
+    """
+
+    name = "sum_of_sines"
+
+    def __init__(self, filt: ShapingFilter, design: SinesDesign, dt: float):
+        self.filter, self.design, self.dt = filt, design, dt
+        self.state_amplitudes = state_amplitudes(filt, design)
+        self._amplitudes = self.state_amplitudes @ filt.model.C.T  # (n_sines, n_outputs), complex
+        self.output_signals: tuple[Signal, ...] = filt.model.outputs
+        self.phases = np.zeros((0, len(design.omega_rad_s)))
+        self.observe(filt.model.output_names)
+
+    def observe(self, names: Sequence[str]) -> None:
+        self._observed = self.filter.model.output_index(list(names), "disturbance output")
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        self.phases = rng.uniform(0.0, 2 * np.pi, size=(n_replicas, len(self.design.omega_rad_s)))
+        z = self._amplitudes.T[self._observed][:, None, :] * np.exp(1j * self.phases)[None]  # (k, n, s)
+        # output j: y_j = [sin(w t), cos(w t)] @ [Re z_j; Im z_j], its own (2 s, n) matrix, so that it
+        # does not depend on which other outputs are observed
+        self._basis = np.ascontiguousarray(np.concatenate([z.real, z.imag], axis=2).transpose(0, 2, 1))
+        self._y = np.zeros((len(self._observed), n_replicas))
+        self._k, self._evaluated = 0, -1
+
+    def outputs(self) -> np.ndarray:
+        if self._evaluated != self._k:
+            wt = self.design.omega_rad_s * (self._k * self.dt)
+            trig = np.concatenate([np.sin(wt), np.cos(wt)])
+            for basis, y in zip(self._basis, self._y):
+                np.dot(trig, basis, out=y)
+            self._evaluated = self._k
+        return self._y.T
+
+    def advance(self) -> None:
+        self._k += 1
+
+    def design_model(self) -> DisturbanceModel:
+        return DisturbanceModel(self.filter, self.design, self.state_amplitudes)
+
+    def parameters(self) -> dict:
+        d = self.design
+        return {"kind": self.name, "output": self.filter.output, "intensity": self.filter.intensity,
+                "harmonics": d.harmonics.tolist(), "omega_rad_s": d.omega_rad_s.tolist(),
+                "amplitude": d.amplitude.tolist(), "period_s": d.period_s, "phases_rad": self.phases.tolist()}
+
+    def close(self) -> None:
+        """Nothing to release."""

@@ -1,0 +1,1 @@
+"""Linear models: continuous state space and exact discretisation, discrete systems and loops, model files."""

@@ -1,0 +1,95 @@
+"""The crossover pilot in the loop: independent sampled channels (`model`) on a batch of replicas."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...blocks import Needs
+from ...closed_loop import FrequencyLoop
+from ...delay import DelayLine
+from ...linear.discrete import DiscreteSystem, route
+from ...plant import DesignPlant
+from ...prediction import Prediction, with_exact_loop
+from ...signals import column_index
+from .model import CrossoverAxis
+
+
+class CrossoverPilot:
+    """Each axis delays its held display exactly and passes it through its lead-lag; one state per axis,
+    kept channel-major (one contiguous row of replicas per axis)."""
+
+    name = "crossover"
+    needs = Needs()
+
+    def __init__(self, axes: list[CrossoverAxis], controls: tuple[str, ...], dt: float,
+                 display_offsets: np.ndarray | None = None):
+        self.axes, self.dt = axes, dt
+        self.displays = tuple(dict.fromkeys(a.display for a in axes))
+        self.controls = tuple(controls)
+        self._in = [self.displays.index(a.display) for a in axes]
+        self._out = [self.controls.index(a.control) for a in axes]
+        self._in_rows = column_index(self._in)
+        self._drives_all = self._out == list(range(len(self.controls)))
+        self._offsets = None if display_offsets is None else display_offsets[:, None]
+        sampled = np.array([a.sampled(dt) for a in axes])  # (axis, [d, phi, g_late, g_early, c, d_K])
+        self._late = sampled[:, 0].astype(int)
+        self._early = np.maximum(self._late - 1, 0)  # for d = 0 its coefficient is zero and e[k] stands in
+        self._uniform = bool(np.all(self._late == self._late[0]))
+        self._line = DelayLine(int(self._late.max()))
+        # [u; x[k+1]] = step @ [x; e[k-d]; e[k-d+1]], one row of replicas per axis
+        phi, g_late, g_early, c, d_K = (np.diag(sampled[:, i]) for i in range(1, 6))
+        zero = np.zeros_like(phi)
+        self._step = np.block([[c, d_K, zero], [phi, g_late, g_early]])
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        n_axes = len(self.axes)
+        self._line.reset((n_axes, n_replicas))
+        self._stack = np.zeros((3 * n_axes, n_replicas))   # [x; e[k-d]; e[k-d+1]]
+        self._result = np.zeros((2 * n_axes, n_replicas))  # [u; x[k+1]]
+        self._u = np.zeros((len(self.controls), n_replicas))
+
+    def step(self, displays: np.ndarray) -> np.ndarray:
+        errors = displays.T if self._offsets is None else displays.T - self._offsets
+        line, stack, n_axes = self._line, self._stack, len(self.axes)
+        line.push(errors[self._in_rows])
+        if self._uniform:
+            stack[n_axes:2 * n_axes] = line.delayed(int(self._late[0]))
+            stack[2 * n_axes:] = line.delayed(int(self._early[0]))
+        else:
+            stack[n_axes:2 * n_axes] = line.delayed_rows(self._late)
+            stack[2 * n_axes:] = line.delayed_rows(self._early)
+        np.dot(self._step, stack, out=self._result)
+        out = self._result[:n_axes]
+        stack[:n_axes] = self._result[n_axes:]
+        if self._drives_all:
+            return out.T
+        self._u[self._out] = out
+        return self._u.T
+
+    def discrete_system(self) -> DiscreteSystem:
+        return route([a.discrete_system(self.dt) for a in self.axes], self._in, self._out,
+                     len(self.displays), len(self.controls))
+
+    def describing_function(self, omega: np.ndarray) -> np.ndarray:
+        """Y_p(j omega): displays -> controls, (n_omega, n_controls, n_displays)."""
+        Y = np.zeros((len(omega), len(self.controls), len(self.displays)), complex)
+        for a, i, j in zip(self.axes, self._in, self._out):
+            Y[:, j, i] = a.frequency_response(omega)
+        return Y
+
+    def predict(self, plant: DesignPlant) -> Prediction:
+        loop = FrequencyLoop(plant, self.displays, self.describing_function)
+        continuous = dict(zip(loop.names, loop.disturbance_mean_squares()))
+        return with_exact_loop(plant, self, "crossover-model loop in continuous time (exact delays)", continuous)
+
+    def parameters(self) -> dict:
+        return {f"{a.display}->{a.control}": {"gain": a.gain, "lead_s": a.lead_s, "lag_s": a.lag_s,
+                                              "delay_s": a.delay_s} for a in self.axes}
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def design(plant: DesignPlant, axes: list[CrossoverAxis], dt: float) -> CrossoverPilot:
+    displays = tuple(dict.fromkeys(a.display for a in axes))
+    return CrossoverPilot(axes, plant.controls, dt, plant.display_offsets(displays))

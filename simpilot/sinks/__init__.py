@@ -1,0 +1,1 @@
+"""Sinks: what receives the signals of every tick (scores, logs, viewers)."""

@@ -1,0 +1,29 @@
+"""Statistics across replicas: means with Student-t confidence intervals."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+
+@dataclass(frozen=True)
+class Estimate:
+    mean: float
+    half_width: float  # nan with one sample
+    n: int
+    level: float
+
+    def interval(self) -> tuple[float, float]:
+        return self.mean - self.half_width, self.mean + self.half_width
+
+
+def mean_ci(values: np.ndarray, level: float = 0.95) -> Estimate:
+    """Mean with the two-sided Student-t interval mean +- t_{(1+level)/2, n-1} s / sqrt(n)."""
+    v = np.asarray(values, float)
+    n = v.size
+    if n < 2:
+        return Estimate(float(v.mean()), float("nan"), n, level)
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * v.std(ddof=1) / np.sqrt(n)
+    return Estimate(float(v.mean()), float(half), n, level)

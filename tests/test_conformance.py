@@ -1,0 +1,144 @@
+"""Every registered vehicle, disturbance and pilot against the block protocols of `simpilot.blocks`
+(in the spirit of Gymnasium's `check_env`): declared names, shapes, declared order, the same seed
+giving the same numbers, a second reset repeating a run, `close` safe twice, pickling for batch
+processes, and a linear pilot's exact discrete system reproducing its steps."""
+
+import dataclasses
+import json
+import pickle
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from simpilot.blocks import Needs
+from simpilot.disturbances import KINDS
+from simpilot.pilots import PILOTS
+from simpilot.plant import DisturbanceModel, VehicleModel
+from simpilot.prediction import Prediction
+from simpilot.signals import Signal
+from simpilot.task import load_task
+from tests.conftest import SMALL, TASK, designed
+
+TASKS = {"f14": TASK, "small": SMALL}
+TICKS = 60
+
+
+@pytest.fixture(scope="module", params=list(TASKS))
+def any_task(request):
+    return load_task(TASKS[request.param])
+
+
+def names_of(signals):
+    assert all(isinstance(s, Signal) and s.unit for s in signals)
+    names = [s.name for s in signals]
+    assert len(set(names)) == len(names), names
+    return names
+
+
+def run_vehicle(vehicle, seed, n, ticks=TICKS):
+    rng = np.random.default_rng(seed)
+    vehicle.reset(np.random.default_rng(seed + 1), n)
+    out = []
+    for _ in range(ticks):
+        u = rng.standard_normal((n, len(vehicle.input_signals)))
+        w = rng.standard_normal((n, len(vehicle.exogenous_signals)))
+        out.append(np.array(vehicle.outputs(u, w)))
+        vehicle.advance(u, w)
+    return np.array(out)
+
+
+def test_vehicles_follow_the_protocol(any_task):
+    vehicle = any_task.make_vehicle()
+    inputs, outputs = names_of(vehicle.input_signals), names_of(vehicle.output_signals)
+    names_of(vehicle.exogenous_signals)
+    model = vehicle.design_model()
+    assert isinstance(model, VehicleModel) and model.system.input_names[:model.n_controls] == inputs
+    assert model.system.output_names == outputs
+    a, b = run_vehicle(vehicle, 3, 4), run_vehicle(vehicle, 3, 4)
+    assert a.shape == (TICKS, 4, len(outputs)) and np.array_equal(a, b)  # reset again: the same run
+    assert run_vehicle(vehicle, 3, 1).shape == (TICKS, 1, len(outputs))
+    chosen = outputs[::-2]  # declared order: any subset, in the order asked for
+    vehicle.observe(chosen)
+    c = run_vehicle(vehicle, 3, 4)
+    np.testing.assert_array_equal(c, a[:, :, [outputs.index(n) for n in chosen]])
+    json.dumps(vehicle.parameters())
+    vehicle.close()
+    vehicle.close()
+
+
+def run_disturbance(dist, seed, n, ticks=TICKS):
+    dist.reset(np.random.default_rng(seed), n)
+    out = []
+    for _ in range(ticks):
+        out.append(np.array(dist.outputs()))
+        dist.advance()
+    return np.array(out)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_disturbances_follow_the_protocol(any_task, kind):
+    task = dataclasses.replace(any_task, disturbance=dataclasses.replace(any_task.disturbance, kind=kind))
+    dist = task.make_disturbance()
+    dist.close()  # before any reset
+    outputs = names_of(dist.output_signals)
+    a, b, other = run_disturbance(dist, 5, 3), run_disturbance(dist, 5, 3), run_disturbance(dist, 6, 3)
+    assert a.shape == (TICKS, 3, len(outputs)) and np.array_equal(a, b) and not np.allclose(a, other)
+    assert not np.allclose(a[:, 0], a[:, 1])  # replicas draw their own phases or noise
+    chosen = outputs[::-1]
+    dist.observe(chosen)
+    np.testing.assert_array_equal(run_disturbance(dist, 5, 3), a[:, :, ::-1])
+    model = dist.design_model()
+    assert isinstance(model, DisturbanceModel) and model.filter.model.output_names == outputs
+    assert (model.sines is None) == (kind == "filtered_noise")
+    json.dumps(dist.parameters())
+    twin = pickle.loads(pickle.dumps(dist))
+    np.testing.assert_array_equal(run_disturbance(twin, 5, 3)[:, :, ::-1], a)
+    dist.close()
+    dist.close()
+
+
+def run_pilot(pilot, seed, n, displays):
+    pilot.reset(np.random.default_rng(seed), n)
+    return np.array([np.array(pilot.step(d)) for d in displays])
+
+
+@pytest.mark.parametrize("name", PILOTS)
+def test_pilots_follow_the_protocol(any_task, name):
+    pilot = designed(any_task, name)
+    pickle.loads(pickle.dumps(pilot)).close()  # as built, before any reset
+    plant = any_task.plant
+    assert pilot.name == name and isinstance(pilot.needs, Needs)
+    assert tuple(pilot.controls) == plant.controls
+    assert len(set(pilot.displays)) == len(pilot.displays) and set(pilot.displays) <= set(any_task.displays)
+    shown = np.random.default_rng(9).standard_normal((TICKS, 3, len(pilot.displays)))
+    a, b, other = (run_pilot(pilot, s, 3, shown) for s in (1, 1, 2))
+    assert a.shape == (TICKS, 3, len(pilot.controls)) and np.array_equal(a, b)
+    if name in ("ocm", "structural"):  # their noises and switches follow the seed
+        assert not np.allclose(a, other)
+    twin = pickle.loads(pickle.dumps(pilot))  # as batch processes receive it
+    np.testing.assert_array_equal(run_pilot(twin, 1, 3, shown), a)
+    json.dumps(pilot.parameters())
+    prediction = pilot.predict(plant)
+    assert isinstance(prediction, Prediction)
+    assert set(any_task.scores) <= set(prediction.continuous)
+    pilot.close()
+    pilot.close()
+
+
+@pytest.mark.parametrize("name", [n for n in PILOTS if n != "structural"])
+def test_linear_pilots_discrete_system_is_their_step(any_task, name):
+    """The declared order holds end to end: the exact map displays (then unit noises, drawn as the
+    block draws them from its generator) -> controls equals the steps, column by column."""
+    pilot = designed(any_task, name)
+    d = pilot.discrete_system()
+    shown = np.random.default_rng(9).standard_normal((TICKS, 1, len(pilot.displays)))
+    u = run_pilot(pilot, 4, 1, shown)[:, 0]
+    noise = np.random.default_rng(4).standard_normal((64, 1, d.noise_inputs))[:TICKS, 0]
+    inputs = np.hstack([shown[:, 0], noise])
+    if d.Phi.size:
+        _, y, _ = signal.dlsim((d.Phi, d.G, d.C, d.D, any_task.dt_s), inputs)
+    else:
+        y = inputs @ d.D.T
+    np.testing.assert_allclose(u, y, atol=1e-12 * max(1.0, np.max(np.abs(u))))
+    pilot.close()

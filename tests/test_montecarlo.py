@@ -1,0 +1,22 @@
+"""Monte Carlo against any pilot's own prediction."""
+
+import pytest
+
+from simpilot.montecarlo import ScoreCheck, montecarlo
+
+
+def test_the_crossover_pilot_has_its_prediction_columns(small):
+    """40 replicas on the filtered-noise K/s task: the exact discrete-loop statistics lie in the 99 %
+    band of the Monte Carlo, and the continuous-time loop within 2 % of the discrete one."""
+    rep = montecarlo(small, "crossover", 40, seed=2, window_s=20.48)
+    assert rep.prediction.model == "crossover-model loop in continuous time (exact delays)"
+    for c in rep.checks:
+        assert c.discrete == pytest.approx(c.mc, rel=3 * (c.mc_high - c.mc_low) / c.mc / 2), c
+        assert c.continuous == pytest.approx(c.discrete, rel=0.02), c
+
+
+def test_a_zero_prediction_agrees_only_with_zero():
+    assert ScoreCheck("u", 0.0, 0.0, 0.0, 0.0, 0.0).agrees(0.0, 0.02)
+    assert not ScoreCheck("u", 0.0, 0.0, 0.1, 0.05, 0.15).agrees(0.0, 0.02)
+    assert ScoreCheck("u", 0.0, 0.0, 0.0, 0.0, 0.0).difference(0.0) is None
+    assert ScoreCheck("e", 1.0, None, 1.01, 0.9, 1.2).difference(1.0) == pytest.approx(0.01)
