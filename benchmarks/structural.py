@@ -27,7 +27,7 @@ def main() -> None:
         pilot = task.make_pilot("structural")
         times.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
-    averaged_prediction(task.plant, pilot.axes)
+    averaged_prediction(task.plant, [a.axis for a in pilot.axes])
     pred = time.perf_counter() - t0
     print(f"F-14 structural pilot: built (both axes designed, prediction, loop checks) in best {min(times):.2f} s; "
           f"the averaged prediction alone {pred:.2f} s")

@@ -7,7 +7,8 @@ Contracts shared by every block:
 * Lifecycle: a block is built (read and designed) once; `reset(rng, n_replicas)` starts a run, and
   may be called again to start another; `close()` releases what a run holds (worker threads), and
   is safe twice and before any reset. The same generator state gives the same numbers.
-* Names are `Signal`s with units, unique within the block; `parameters()` is a JSON-serialisable
+* Vehicles and disturbances declare `Signal`s (names with units), unique within the block; pilots
+  name the signals they read and the vehicle inputs they give. `parameters()` is a JSON-serialisable
   dict of what the block derived or drew (recorded in the run's log).
 
 `tests/test_conformance.py` checks every registered block against these contracts.
@@ -33,7 +34,10 @@ DIVERGENCE_LIMIT = 1e6
 
 
 class Vehicle(Protocol):
-    """What is flown: states integrated from the controls and the exogenous (disturbance) inputs."""
+    """What is flown: states integrated from the controls and the exogenous (disturbance) inputs.
+
+    Its inputs are the pilot's stick and pedals as deviations from trim: at u = 0 the vehicle flies the
+    operating point it starts at (its own trim holds the rest, e.g. throttle by a speed law)."""
 
     name: str
     input_signals: tuple[Signal, ...]      # the controls `advance` takes, in this order
@@ -117,10 +121,14 @@ class Pilot(Protocol):
 
 
 class LinearPilot(Pilot, Protocol):
+    """A pilot whose steps are a discrete linear system (the crossover, the OCM, the hands-off pilot)."""
+
     dt: float  # the tick its discrete system is exact at
 
     def discrete_system(self) -> "DiscreteSystem":
-        """The exact map displays[k] (then any unit white noises) -> controls[k] that `step` runs."""
+        """The exact map [displays[k]; n[k]] -> controls[k] that `step` runs, n[k] its unit white noises
+        (`noise_inputs` of them), which it draws as rng.standard_normal((n_ticks, n_replicas,
+        noise_inputs)) read tick by tick from the generator `reset` gave it."""
 
 
 @dataclass(frozen=True)

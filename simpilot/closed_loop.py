@@ -1,8 +1,9 @@
 """The pilot-vehicle loop as a linear system: its exact discrete statistics, and its frequency-domain
 statistics in continuous time.
 
-**Exact discrete loop** (`discrete_loop`): the design plant at the loop rate (`DesignPlant.discrete`)
-closed by a linear pilot's `discrete_system()`, tick by tick as the loop runs it:
+**Exact discrete loop** (`discrete_loop`): the design plant at the loop rate (`DesignPlant.discrete`,
+`loop_plant`) closed by a linear pilot's `discrete_system()` (`linear.discrete.feedback`), tick by tick
+as the loop runs it:
 
     y[k]      = displays of (x_v[k], x_d[k], u[k-1])   (feedthrough sees the control held since the last tick)
     u[k]      = C_c x_c[k] + D_c [y[k]; n_p[k]]        (n_p: the pilot's unit white noises)
@@ -11,9 +12,10 @@ closed by a linear pilot's `discrete_system()`, tick by tick as the loop runs it
     x_d[k+1]  = Phi_d x_d[k] + L_d n_d[k]               (filtered noise; under a sum of sines x_d[k] is exogenous)
 
 as s[k+1] = M s[k] + N n[k] + B_e x_d[k], signal[k] = H s[k] + J n[k] + J_e x_d[k]. Stationary mean
-squares: P = M P M' + N N' for the noises, plus, per sine x_d[k] = Im(g e^{j w k dt}), the steady-state
-response (whole periods: the sines' powers add). Only states reachable from the inputs through the
-nonzero pattern of M are kept; the others stay exactly zero from the zero start.
+squares: P = M P M' + N N' for the noises (`linear.discrete.discrete_lyapunov`), plus, per sine
+x_d[k] = Im(g e^{j w k dt}), the steady-state response (whole periods: the sines' powers add). Only
+states reachable from the inputs through the nonzero pattern of M are kept; the others stay exactly
+zero from the zero start.
 
 **Frequency-domain loop** (`FrequencyLoop`): u = Y(jw) e + n, e = P_ed x_d + P_eu u (the pilot's
 displays), every signal s = P_sd x_d + P_su u, with n a remnant injected at the controls:
@@ -28,10 +30,8 @@ from functools import cached_property
 from typing import Callable, Sequence
 
 import numpy as np
-import scipy.linalg
 
-from .errors import NumericalError
-from .linear.discrete import DiscreteSystem
+from .linear.discrete import DiscreteSystem, feedback, discrete_lyapunov
 from .plant import DesignPlant
 
 #: frequency grid of the continuous-time integrals (rad/s): a remnant falling as w^-2 beyond its
@@ -66,10 +66,7 @@ class DiscreteLoop:
     def mean_squares(self) -> dict[str, float]:
         """Stationary E[signal^2]: the noises by the discrete Lyapunov equation, plus each sine's
         steady-state response to x_d[k] = Im(g e^{j w k dt})."""
-        rho = self.spectral_radius()
-        if rho >= 1:
-            raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
-        P = scipy.linalg.solve_discrete_lyapunov(self.M, self.N @ self.N.T) if self.M.size else self.M
+        P = discrete_lyapunov(self.M, self.N @ self.N.T) if self.M.size else self.M
         ms = np.einsum("ij,jk,ik->i", self.H, P, self.H) + np.einsum("ij,ij->i", self.J, self.J)
         ms = np.maximum(ms, 0.0)
         if self.sines_omega is not None:
@@ -81,62 +78,55 @@ class DiscreteLoop:
         return dict(zip(self.names, map(float, ms)))
 
 
-def _blocks(sizes: dict[str, int]) -> tuple[dict[str, slice], int]:
-    """Consecutive slices of the given sizes, and the total size."""
-    out, o = {}, 0
-    for key, size in sizes.items():
-        out[key] = slice(o, o + size)
-        o += size
-    return out, o
+def loop_plant(plant: DesignPlant, displays: Sequence[str], dt: float) -> DiscreteSystem:
+    """The plant as the loop sees it at dt: inputs [u; e], outputs [displays; every signal and control].
+
+    State [x_v; x_d; u_prev]: x_d only under the filtered noise (e = the filter's unit noises; under a
+    sum of sines e = x_d itself, exogenous), u_prev only when a display has feedthrough (it sees the
+    control held since the last tick, so the displays never depend on u[k] and the loop is well posed)."""
+    p = plant.discrete(dt)
+    sines = plant.sines is not None
+    shown_v, shown_d, shown_u = p.rows(displays)
+    hold = bool(np.any(shown_u))
+    nv, nd, m = p.Phi_v.shape[0], p.Phi_d.shape[0], p.G_u.shape[1]
+    n_x = nv + (0 if sines else nd) + (m if hold else 0)
+    d_rows = slice(nv, nv + (0 if sines else nd))
+    held = slice(n_x - (m if hold else 0), n_x)
+    Phi, G = np.zeros((n_x, n_x)), np.zeros((n_x, m + nd))
+    C = np.zeros((len(displays) + len(p.names), n_x))
+    D = np.zeros((C.shape[0], m + nd))
+    shown, signal = slice(0, len(displays)), slice(len(displays), C.shape[0])
+    Phi[:nv, :nv], G[:nv, :m] = p.Phi_v, p.G_u
+    C[shown, :nv], C[signal, :nv], D[signal, :m] = shown_v, p.C_v, p.D_u
+    if sines:  # e = x_d: into the vehicle (held) and straight into the signals
+        G[:nv, m:], D[shown, m:], D[signal, m:] = p.G_d, shown_d, p.C_d
+    else:      # e = the filter's noises
+        Phi[:nv, d_rows], Phi[d_rows, d_rows], G[d_rows, m:] = p.G_d, p.Phi_d, p.L_d
+        C[shown, d_rows], C[signal, d_rows] = shown_d, p.C_d
+    if hold:
+        G[held, :m], C[shown, held] = np.eye(m), shown_u
+    return DiscreteSystem(Phi, G, C, D, noise_inputs=0 if sines else nd)
 
 
 def discrete_loop(plant: DesignPlant, displays: Sequence[str], pilot: DiscreteSystem, dt: float) -> DiscreteLoop:
-    """The exact discrete loop of `plant` closed by the pilot map displays (then unit noises) -> controls
-    (the plant's controls, in order)."""
-    p = plant.discrete(dt)
-    sines = plant.sines is not None
-    Cy_v, Cy_d, Dy_u = p.rows(displays)
-    hold = bool(np.any(Dy_u))
-    nv, nd, m, ny = p.Phi_v.shape[0], p.Phi_d.shape[0], p.G_u.shape[1], len(displays)
+    """The exact discrete loop of `plant` closed by the pilot map [displays; its unit noises] -> controls
+    (the plant's controls, in order): `loop_plant` and the pilot closed by `linear.discrete.feedback`."""
+    sys = loop_plant(plant, displays, dt)
+    m, ny = len(plant.controls), len(displays)
     if pilot.D.shape[0] != m or pilot.G.shape[1] - pilot.noise_inputs != ny:
-        raise NumericalError(f"the pilot map takes {pilot.G.shape[1] - pilot.noise_inputs} displays and gives "
-                             f"{pilot.D.shape[0]} controls; the loop has {ny} and {m}")
-    nn_p = pilot.noise_inputs
-    st, ns = _blocks({"v": nv, "d": 0 if sines else nd, "up": m if hold else 0, "c": pilot.n_states})
-    nz, nn = _blocks({"d": 0 if sines else nd, "p": nn_p})
-    G_y, G_n = pilot.G[:, :ny], pilot.G[:, ny:]
-    D_y, D_n = pilot.D[:, :ny], pilot.D[:, ny:]
-    # displays y[k] over s and over the exogenous x_d; controls u[k] over s, n and x_d
-    Ys, Ye = np.zeros((ny, ns)), (Cy_d if sines else np.zeros((ny, nd)))
-    Ys[:, st["v"]] = Cy_v
-    Ys[:, st["d"]] = 0.0 if sines else Cy_d
-    Ys[:, st["up"]] = Dy_u if hold else 0.0
-    Us, Ue, Un = D_y @ Ys, D_y @ Ye, np.zeros((m, nn))
-    Us[:, st["c"]] += pilot.C
-    Un[:, nz["p"]] = D_n
-    M, N, B_e = np.zeros((ns, ns)), np.zeros((ns, nn)), np.zeros((ns, nd))
-    M[st["v"], st["v"]] = p.Phi_v
-    M[st["v"]] += p.G_u @ Us
-    N[st["v"]] = p.G_u @ Un
-    B_e[st["v"]] = p.G_u @ Ue + (p.G_d if sines else 0.0)
-    if not sines:
-        M[st["v"], st["d"]] += p.G_d
-        M[st["d"], st["d"]] = p.Phi_d
-        N[st["d"], nz["d"]] = p.L_d
-    if hold:
-        M[st["up"]], N[st["up"]], B_e[st["up"]] = Us, Un, Ue
-    M[st["c"], st["c"]] += pilot.Phi
-    M[st["c"]] += G_y @ Ys
-    N[st["c"], nz["p"]] = G_n
-    B_e[st["c"]] = G_y @ Ye
-    H = np.zeros((len(p.names), ns))
-    H[:, st["v"]] = p.C_v
-    H[:, st["d"]] = 0.0 if sines else p.C_d
-    H += p.D_u @ Us
-    J, J_e = p.D_u @ Un, p.D_u @ Ue + (p.C_d if sines else 0.0)
-    keep = _reachable(M, np.hstack([N, B_e]))
+        raise ValueError(f"the pilot map takes {pilot.G.shape[1] - pilot.noise_inputs} displays and gives "
+                         f"{pilot.D.shape[0]} controls; the loop has {ny} and {m}")
+    closed = feedback(sys, pilot, n_fed=m, n_seen=ny)  # inputs [e; pilot noises], outputs [displays; signals; u]
+    signals = slice(ny, sys.C.shape[0])
+    nd = sys.G.shape[1] - m
+    sines = plant.sines is not None
+    exogenous = slice(0, nd if sines else 0)
+    noises = slice(exogenous.stop, closed.G.shape[1])
+    keep = _reachable(closed.Phi, closed.G)
     forcing = (plant.sines.omega_rad_s, plant.disturbance.state_amplitudes) if sines else (None, None)
-    return DiscreteLoop(dt, p.names, M[np.ix_(keep, keep)], N[keep], B_e[keep], H[:, keep], J, J_e, *forcing)
+    return DiscreteLoop(dt, plant.discrete(dt).names, closed.Phi[np.ix_(keep, keep)], closed.G[keep, noises],
+                        closed.G[keep, exogenous], closed.C[signals][:, keep], closed.D[signals, noises],
+                        closed.D[signals, exogenous], *forcing)
 
 
 def _reachable(M: np.ndarray, inputs: np.ndarray) -> np.ndarray:

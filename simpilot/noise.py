@@ -8,13 +8,26 @@ thread change nothing but the wall time.
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import threading
 
 import numpy as np
 
-#: draw ahead on a worker thread; parallel batch processes, which already fill every core, turn it off
+#: draw ahead on a worker thread (see `drawn_inline`)
 THREADED = True
+
+
+@contextlib.contextmanager
+def drawn_inline():
+    """Streams started within draw their noise on the loop's own thread: for batch processes that
+    already fill every core, where a worker thread would only compete with them."""
+    global THREADED
+    threaded, THREADED = THREADED, False
+    try:
+        yield
+    finally:
+        THREADED = threaded
 
 
 #: ticks drawn at once: many on a worker thread (fewer hand-overs), few inline (a block stays in cache)

@@ -19,13 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .disturbances.shaping_filter import DisturbanceModel
 from .disturbances.sines import SinesDesign
 from .errors import ConfigError
 from .linear.discrete import DiscreteSystem
-from .linear.statespace import StateSpace, noise_covariance, zoh
+from .linear.statespace import StateSpace, zoh
 from .signals import SignalMap
 
 
@@ -152,8 +151,7 @@ class DesignPlant:
         nd = self.n_disturbance
         veh = zoh(sys.A, np.hstack([sys.B[:, self._control_cols], B_w]), dt)
         m = len(self.controls)
-        Phi_d = scipy.linalg.expm(f.model.A * dt)
-        L_d = np.linalg.cholesky(noise_covariance(f.model.A, f.model.E, self.noise_intensity, dt))
+        Phi_d, L_d = f.discretised(dt)
         names = self.linear_signals + self.controls
         C = np.vstack([self.model.C, np.zeros((m, self.model.C.shape[1]))])
         D = np.vstack([self.model.D, np.eye(m)])

@@ -7,6 +7,7 @@ removes the unfinished log.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import platform
@@ -56,8 +57,8 @@ def run_metadata(task: Task, loop: Loop, seed: int, n_replicas: int, duration_s:
     return {
         "task_path": str(task.path),
         "task_toml": task.text,
-        "aircraft_path": str(task.vehicle_path),
-        "aircraft_toml": task.vehicle_path.read_text(encoding="utf-8"),
+        "vehicle_path": str(task.vehicle_path),
+        "vehicle_toml": task.vehicle_path.read_text(encoding="utf-8"),
         "disturbance_filter_path": str(filt),
         "disturbance_filter_toml": filt.read_text(encoding="utf-8"),
         "pilot": loop.pilot.name,
@@ -91,26 +92,24 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     t0 = time.perf_counter()
     try:
         result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime, sinks=sinks)
-    except BaseException:
+        wall = time.perf_counter() - t0
+        path = None
         if log is not None:
-            log.abort()
-        raise
-    wall = time.perf_counter() - t0
-    path = None
-    if log is not None:
-        # the metadata holds what the blocks drew at reset (the sines' phases)
-        meta = run_metadata(task, loop, seed, n_replicas, duration)
-        if result.timing is not None:
-            meta["realtime"] = result.timing.summary()
-        path = log.finish(result.status, meta, None if result.timing is None else result.timing.lateness_s)
+            # the metadata holds what the blocks drew at reset (the sines' phases)
+            meta = run_metadata(task, loop, seed, n_replicas, duration)
+            if result.timing is not None:
+                meta["realtime"] = result.timing.summary()
+            path = log.finish(result.status, meta, None if result.timing is None else result.timing.lateness_s)
+    finally:
+        for sink in sinks:  # an unfinished log is removed
+            sink.close()
     return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall)
 
 
 def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.SeedSequence,
                   duration_s: float, parallel: bool) -> dict[str, np.ndarray]:
-    if parallel:  # every core already runs a chunk: noise is drawn inline
-        noise.THREADED = False
-    out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
+    with noise.drawn_inline() if parallel else contextlib.nullcontext():  # every core runs a chunk
+        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
     if out.result.status != "completed":
         raise SimulationError("a Monte Carlo chunk was interrupted")
     return out.scores
@@ -118,24 +117,21 @@ def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.See
 
 def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,
                chunks: int = 1) -> tuple[dict[str, np.ndarray], float]:
-    """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in
-    parallel processes (chunk i seeded by SeedSequence(seed).spawn(chunks)[i]; one chunk runs
-    in this process with the plain seed). Results depend on (seed, chunks) only."""
+    """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in parallel:
+    chunk i seeded by SeedSequence(seed).spawn(chunks)[i], the first in this process and the others in
+    worker processes; a single chunk runs here with the plain seed. Results depend on (seed, chunks)
+    only."""
     t0 = time.perf_counter()
-    if chunks <= 1:
+    chunks = max(1, min(chunks, n_replicas))
+    if chunks == 1:
         scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s, parallel=False)
         return scores, time.perf_counter() - t0
-    chunks = min(chunks, n_replicas)
     sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
     seeds = np.random.SeedSequence(seed).spawn(chunks)
     # the other chunks in worker processes, the first one here meanwhile
     with ProcessPoolExecutor(chunks - 1, mp_context=multiprocessing.get_context("fork")) as pool:
         others = pool.map(_chunk_scores, [task] * (chunks - 1), [pilot] * (chunks - 1), sizes[1:], seeds[1:],
                           [duration_s] * (chunks - 1), [True] * (chunks - 1))
-        threaded, noise.THREADED = noise.THREADED, False
-        try:
-            parts = [_chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, parallel=False)] + list(others)
-        finally:
-            noise.THREADED = threaded
+        parts = [_chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, parallel=True)] + list(others)
     scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return scores, time.perf_counter() - t0

@@ -105,6 +105,23 @@ class SignalMap:
                 out[source] = out.get(source, 0.0) + c * b
         return out
 
+    def mean_square_terms(self, names: Sequence[str]) -> tuple[str, ...]:
+        """The signals whose mean squares give those of `names` through `mean_squares`: a root sum of
+        squares by its terms (recursively), any other signal by itself."""
+        out: list[str] = []
+
+        def add(name: str) -> None:
+            kind, i = self.source(name)
+            if kind == "derived" and self.derived[i].root_sum_square:
+                for term, _ in self.derived[i].terms:
+                    add(term)
+            elif name not in out:
+                out.append(name)
+
+        for name in names:
+            add(name)
+        return tuple(out)
+
     def mean_squares(self, linear: dict[str, float]) -> dict[str, float]:
         """`linear` (mean squares of linear signals) with every root sum of squares added whose terms it
         has: E[s^2] = sum_i E[x_i^2]."""

@@ -20,13 +20,16 @@ from simpilot.signals import Signal
 from simpilot.task import load_task
 from tests.conftest import SMALL, TASK, designed
 
-TASKS = {"f14": TASK, "small": SMALL}
+TASKS = {"f14": TASK, "small": SMALL, "gust": SMALL.parent / "gust_task.toml"}  # gust: an exogenous input
 TICKS = 60
+_LOADED = {name: load_task(path) for name, path in TASKS.items()}
+#: (task, pilot) for every pilot each task defines
+FLOWN = [(t, p) for t, task in _LOADED.items() for p, kind in PILOTS.items() if not kind.has_section or task.pilots.has(p)]
 
 
 @pytest.fixture(scope="module", params=list(TASKS))
 def any_task(request):
-    return load_task(TASKS[request.param])
+    return _LOADED[request.param]
 
 
 def names_of(signals):
@@ -103,8 +106,9 @@ def run_pilot(pilot, seed, n, displays):
     return np.array([np.array(pilot.step(d)) for d in displays])
 
 
-@pytest.mark.parametrize("name", PILOTS)
-def test_pilots_follow_the_protocol(any_task, name):
+@pytest.mark.parametrize("task_name,name", FLOWN)
+def test_pilots_follow_the_protocol(task_name, name):
+    any_task = _LOADED[task_name]
     pilot = designed(any_task, name)
     pickle.loads(pickle.dumps(pilot)).close()  # as built, before any reset
     plant = any_task.plant
@@ -114,7 +118,7 @@ def test_pilots_follow_the_protocol(any_task, name):
     shown = np.random.default_rng(9).standard_normal((TICKS, 3, len(pilot.displays)))
     a, b, other = (run_pilot(pilot, s, 3, shown) for s in (1, 1, 2))
     assert a.shape == (TICKS, 3, len(pilot.controls)) and np.array_equal(a, b)
-    if name in ("ocm", "structural"):  # their noises and switches follow the seed
+    if name in ("ocm", "structural"):  # the pilots with noises and switches, which follow the seed
         assert not np.allclose(a, other)
     twin = pickle.loads(pickle.dumps(pilot))  # as batch processes receive it
     np.testing.assert_array_equal(run_pilot(twin, 1, 3, shown), a)
@@ -126,11 +130,14 @@ def test_pilots_follow_the_protocol(any_task, name):
     pilot.close()
 
 
-@pytest.mark.parametrize("name", [n for n in PILOTS if n != "structural"])
-def test_linear_pilots_discrete_system_is_their_step(any_task, name):
-    """The declared order holds end to end: the exact map displays (then unit noises, drawn as the
-    block draws them from its generator) -> controls equals the steps, column by column."""
+@pytest.mark.parametrize("task_name,name", FLOWN)
+def test_linear_pilots_discrete_system_is_their_step(task_name, name):
+    """The declared order holds end to end: a linear pilot's exact map displays (then unit noises, drawn
+    as the block draws them from its generator) -> controls equals its steps, column by column."""
+    any_task = _LOADED[task_name]
     pilot = designed(any_task, name)
+    if not callable(getattr(pilot, "discrete_system", None)):
+        pytest.skip(f"the {name} pilot is not linear")
     d = pilot.discrete_system()
     shown = np.random.default_rng(9).standard_normal((TICKS, 1, len(pilot.displays)))
     u = run_pilot(pilot, 4, 1, shown)[:, 0]

@@ -68,7 +68,7 @@ def test_metadata_makes_the_run_reproducible(task, tmp_path):
     out = run(task, "crossover", tmp_path, "a", n_replicas=2, seed=9, duration_s=21.0)
     meta = read_log(out.log_path).metadata
     assert meta["task_toml"] == task.path.read_text()
-    assert meta["aircraft_toml"] == task.vehicle_path.read_text()
+    assert meta["vehicle_toml"] == task.vehicle_path.read_text()
     assert meta["disturbance_filter_toml"] == task.disturbance.filter_path.read_text()
     assert meta["seed"] == "9" and float(meta["dt_s"]) == task.dt_s and meta["pilot"] == "crossover"
     assert meta["rng"] == "numpy.random.default_rng(seed).spawn(3) -> (disturbance, pilot, vehicle)"

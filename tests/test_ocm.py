@@ -145,6 +145,21 @@ def test_discrete_loop_differs_from_continuous_only_by_discretisation(small):
     assert gaps[1] / gaps[0] == pytest.approx(0.5, abs=0.15)
 
 
+def test_the_motion_cue_loop_has_exact_discrete_statistics(task):
+    """The F-14's motion-cue variant: 12 displays, 486 loop states, spectral radius 0.99996. Its exact
+    discrete statistics solve P = M P M' + N N' to rounding and stay within the discretisation gap of
+    the continuous solution (the same +0.5 % in mu error as the baseline's, lambda to 0.1 %)."""
+    from simpilot.closed_loop import discrete_loop
+
+    noisy = dataclasses.replace(task, disturbance=dataclasses.replace(task.disturbance, kind="filtered_noise"))
+    pilot = noisy.make_pilot("ocm", "motion")
+    loop = discrete_loop(noisy.plant, pilot.displays, pilot.discrete_system(), noisy.dt_s)
+    assert loop.M.shape == (486, 486) and loop.spectral_radius() == pytest.approx(0.99996, abs=1e-5)
+    pred = pilot.predict(noisy.plant)
+    assert pred.rms("mu_error_deg", "discrete") / pred.rms("mu_error_deg") - 1 == pytest.approx(0.0048, abs=5e-4)
+    assert pred.rms("lambda_deg", "discrete") == pytest.approx(pred.rms("lambda_deg"), rel=1e-3)
+
+
 def test_undetectable_displays_are_named(small):
     """Seeing only the disturbance leaves the plant's integrator unobservable."""
     params = params_of(small)

@@ -1,8 +1,9 @@
 """Proof of no change: the same seed gives the same logged signals, printed scores and predictions as
 commit 7b5dc83 (before the block framework), stored in tests/data/reference/ by tests/reference.py.
 
-Signals agree to 1e-12 of each signal's peak (the arithmetic is regrouped, e.g. fused products);
-printed numbers are the same strings, or agree to 1e-9 where they are printed in full."""
+Signals agree to 1e-12 of each signal's peak (the arithmetic is regrouped, e.g. fused products, so
+a signal passing through zero cannot be held to a relative bound there); printed numbers are the same
+strings, or agree to 1e-12 where they are printed in full (Python's repr, 16-17 digits)."""
 
 import json
 
@@ -17,7 +18,8 @@ def same_numbers(got: dict[str, list[str]], ref: dict[str, list[str]]) -> None:
         assert key in got, f"line {key!r} is no longer printed"
         assert len(got[key]) == len(numbers), (key, got[key], numbers)
         for a, b in zip(got[key], numbers):
-            assert a == b or abs(float(a) - float(b)) <= 1e-9 * abs(float(b)), (key, a, b)
+            in_full = len(b.lstrip("-").split("e")[0].replace(".", "").lstrip("0")) >= 15
+            assert a == b or (in_full and abs(float(a) - float(b)) <= 1e-12 * abs(float(b))), (key, a, b)
 
 
 def same_values(got, ref, where="") -> None:
@@ -26,7 +28,7 @@ def same_values(got, ref, where="") -> None:
         for k in ref:
             same_values(got[k], ref[k], f"{where}.{k}")
     elif isinstance(ref, (int, float)) and not isinstance(ref, bool):
-        assert got == pytest.approx(ref, rel=1e-9, abs=1e-300), where
+        assert got == pytest.approx(ref, rel=1e-12, abs=1e-300), where
     else:
         assert got == ref, where
 

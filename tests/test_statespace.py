@@ -5,7 +5,7 @@ import pytest
 from scipy import signal
 
 from simpilot.errors import ConfigError, NumericalError
-from simpilot.linear.discrete import DiscreteSystem, feedback_matrix, growth_rate
+from simpilot.linear.discrete import DiscreteSystem, discrete_lyapunov, feedback, growth_rate
 from simpilot.linear.statespace import noise_covariance, stationary_covariance, zoh
 
 H = 0.01
@@ -67,18 +67,56 @@ def test_discrete_series_and_delay_against_direct_simulation():
     np.testing.assert_allclose(y2[:3, 0], 0.0)
 
 
-def test_feedback_matrix_and_growth_rate():
+def test_feedback_state_matrix_and_growth_rate():
     """x[k+1] = a x + b u, y = x, u = -K y: the closed-loop pole is a - b K; with a pure-gain plant
     (feedthrough) and a strictly proper controller the loop pole is the controller's shifted one."""
     plant = DiscreteSystem(np.array([[1.0]]), np.array([[0.1]]), np.array([[1.0]]), np.zeros((1, 1)))
-    M = feedback_matrix(plant, DiscreteSystem.gain(-2.0))
+    M = feedback(plant, DiscreteSystem.gain(-2.0)).Phi
     np.testing.assert_allclose(M, [[0.8]])
     assert growth_rate(M, 0.1) == pytest.approx(np.log(0.8) / 0.1)
     gain_plant = DiscreteSystem.gain(3.0)
     ctrl = DiscreteSystem(np.array([[0.5]]), np.array([[1.0]]), np.array([[0.1]]), np.zeros((1, 1)))
-    np.testing.assert_allclose(feedback_matrix(gain_plant, ctrl), [[0.5 + 0.3]])
+    np.testing.assert_allclose(feedback(gain_plant, ctrl).Phi, [[0.5 + 0.3]])
     # a pole at z = 1 (an integrator) is left out once slower modes are excluded
     assert growth_rate(np.diag([1.0, 0.5]), 0.01) == 0.0
     assert growth_rate(np.diag([1.0, 0.5]), 0.01, slowest_rad_s=0.01) == pytest.approx(np.log(0.5) / 0.01)
     with pytest.raises(NumericalError, match=r"the feedback loop is not well posed \(I - D_c D_p is singular\)"):
-        feedback_matrix(DiscreteSystem.gain(1.0), DiscreteSystem.gain(1.0))
+        feedback(DiscreteSystem.gain(1.0), DiscreteSystem.gain(1.0))
+
+
+def test_feedback_with_exogenous_inputs_and_noises_against_simulation():
+    """A plant [u; e] -> [y; z] closed by a controller [y; n] -> u with feedthrough on both sides: the
+    closed system, driven by e and n, equals the two simulated together tick by tick."""
+    rng = np.random.default_rng(3)
+    plant = DiscreteSystem(np.array([[0.9, 0.1], [0.0, 0.8]]), rng.standard_normal((2, 2)), rng.standard_normal((2, 2)),
+                           rng.standard_normal((2, 2)) * 0.3)   # inputs [u; e], outputs [y; z]
+    ctrl = DiscreteSystem(np.array([[0.5]]), rng.standard_normal((1, 2)), rng.standard_normal((1, 1)),
+                          rng.standard_normal((1, 2)) * 0.3, noise_inputs=1)  # inputs [y; n], output u
+    loop = feedback(plant, ctrl, n_fed=1, n_seen=1)
+    assert loop.noise_inputs == 1 and loop.G.shape == (3, 2) and loop.C.shape == (3, 3)
+    e, n = rng.standard_normal(40), rng.standard_normal(40)
+    xp, xc, got, want = np.zeros(2), np.zeros(1), [], []
+    x = np.zeros(3)
+    for k in range(40):
+        # the algebraic loop u = Cc xc + Dy y + Dn n, y = Cp0 xp + Du0 u + De0 e, solved for u
+        a = plant.D[0, 0] * ctrl.D[0, 0]
+        u = (ctrl.C[0] @ xc + ctrl.D[0, 0] * (plant.C[0] @ xp + plant.D[0, 1] * e[k]) + ctrl.D[0, 1] * n[k]) / (1 - a)
+        yz = plant.C @ xp + plant.D @ np.array([u, e[k]])
+        want.append(np.concatenate([yz, [u]]))
+        xp, xc = plant.Phi @ xp + plant.G @ np.array([u, e[k]]), ctrl.Phi @ xc + ctrl.G @ np.array([yz[0], n[k]])
+        got.append(loop.C @ x + loop.D @ np.array([e[k], n[k]]))
+        x = loop.Phi @ x + loop.G @ np.array([e[k], n[k]])
+    np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_discrete_lyapunov_close_to_the_unit_circle():
+    """P = a^2 P + q: q / (1 - a^2), for a pole 1e-6 inside the unit circle; an unstable loop is named."""
+    for a in (0.5, -0.9, 1 - 1e-6):
+        P = discrete_lyapunov(np.array([[a]]), np.array([[2.0]]))
+        assert P[0, 0] == pytest.approx(2.0 / (1 - a * a), rel=1e-9)
+    M = np.array([[0.99, 0.5], [0.0, 0.999]])
+    Q = np.array([[1.0, 0.2], [0.2, 0.5]])
+    P = discrete_lyapunov(M, Q)
+    np.testing.assert_allclose(M @ P @ M.T + Q, P, rtol=1e-12)
+    with pytest.raises(NumericalError, match=r"the discrete loop is unstable \(spectral radius 1.000000\)"):
+        discrete_lyapunov(np.array([[1.0]]), np.array([[1.0]]))

@@ -45,18 +45,19 @@ def test_elements_match_closed_forms(hess):
 
 
 def test_table_gains_sit_at_the_rate_loop_stability_limit(hess):
-    """K_edot as large as absolute stability of the switch-1 loop allows: under the reading used
-    the Table 1 value is within 15 % of the critical gain for every case with K = 1."""
+    """K_edot as large as absolute stability of the switch-1 loop allows: under the reading used the
+    critical gain / Table 1 value is 1.008 (K), 0.968 (K/s), 1.138 (K/s^2), 0.964 (K/s peripheral) and
+    1.009 (the third-order element at K = 1); no gain stabilises it for K/s(s-1); the rejected reading
+    Y_m = K2 / (s + 1/T)^k misses by half (0.484 for K/s)."""
     cases, _ = hess
-    for name in ("K", "K/s", "K/s^2", "K/s peripheral"):
-        assert 0.9 < rate_loop_critical_ratio(cases[name]) < 1.15, name
+    for name, ratio in (("K", 1.008), ("K/s", 0.968), ("K/s^2", 1.138), ("K/s peripheral", 0.964)):
+        assert rate_loop_critical_ratio(cases[name]) == pytest.approx(ratio, abs=5e-4), name
     assert rate_loop_critical_ratio(cases["K/s(s-1)"]) is None
-    # a rejected reading misses by a factor of ~2 or more
     c = cases["K/s"]
-    assert rate_loop_critical_ratio(c, StructuralModel(c.params, "position")) < 0.6
-    at_unit_gain = dataclasses.replace(cases["K/s(s^2+1.414s+1)"], element=dataclasses.replace(
-        cases["K/s(s^2+1.414s+1)"].element, gain=1.0))
-    assert 0.9 < rate_loop_critical_ratio(at_unit_gain) < 1.15
+    assert rate_loop_critical_ratio(c, StructuralModel(c.params, "position")) == pytest.approx(0.484, abs=5e-4)
+    third = cases["K/s(s^2+1.414s+1)"]
+    at_unit_gain = dataclasses.replace(third, element=dataclasses.replace(third.element, gain=1.0))
+    assert rate_loop_critical_ratio(at_unit_gain) == pytest.approx(1.009, abs=5e-4)
 
 
 def _structural_run(case, exp, n, duration, **kw):

@@ -10,7 +10,7 @@ from scipy import signal
 
 from simpilot.errors import ConfigError, NumericalError
 from simpilot.pilots.structural.block import StructuralAxesPilot, StructuralPilot
-from simpilot.pilots.structural.model import StructuralModel, critical_gains
+from simpilot.pilots.structural.model import StructuralModel, critical_gains, frozen_system
 from simpilot.pilots.structural.prediction import averaged_prediction
 from simpilot.pilots.structural.reading import read_cases
 from simpilot.pilots.structural.rule import DesignRule, design_axis, element_plant, stable_gain_ranges
@@ -40,7 +40,7 @@ def test_discrete_system_is_the_map_step_runs(rows):
                                 switch=str(position))
         pilot.reset(np.random.default_rng(0), 1)
         u = np.array([pilot.step(np.array([[x]]))[0, 0] for x in e])
-        d = pilot.discrete_system(position)
+        d = pilot.frozen_system(position)
         _, y, _ = signal.dlsim((d.Phi, d.G, d.C, d.D, DT), e)
         np.testing.assert_allclose(u, y[:, 0], atol=1e-12 * np.max(np.abs(u)))
 
@@ -55,7 +55,7 @@ def test_discrete_stability_limits_match_the_continuous_nyquist_test(rows, name)
     model = StructuralModel(case.params)
     for position, gain in ((0, case.params.K_e), (1, case.params.K_edot)):
         unit = dataclasses.replace(case.params, K_e=1.0, K_edot=1.0)
-        d = StructuralPilot(StructuralModel(unit), case.element, DT, "e", "u", remnant=False).discrete_system(position)
+        d = frozen_system(StructuralModel(unit), position, DT)
         discrete = stable_gain_ranges(element_plant(case.element, DT), d, DT, DesignRule())[-1][1]
         N, D, tau = model.loop_tf(case.element, position)
         held = 1 + (len(case.element.den) > 1) + position
@@ -106,7 +106,7 @@ def _frozen(pilot: StructuralAxesPilot, dt: float, remnant: bool, prediction=Non
 def _held_switch_run(task, remnant: bool, n_replicas: int):
     """(Monte Carlo mean-square error estimate, averaged prediction) with the switch held at 0."""
     pilot = designed(task, "structural")
-    pred = averaged_prediction(task.plant, _frozen(pilot, task.dt_s, False))
+    pred = averaged_prediction(task.plant, [a.axis for a in _frozen(pilot, task.dt_s, False)])
     loop_pilot = StructuralAxesPilot(_frozen(pilot, task.dt_s, remnant, pred), task.controls)
     acc = ScoreAccumulator(("error_deg",), task.signals, int(round(task.run_in_s / task.dt_s)))
     make_loop(task, loop_pilot).run(n_replicas=n_replicas, seed=3, duration_s=task.run_in_s + task.measurement_s,
@@ -145,18 +145,23 @@ def f14_pilot(task):
 
 
 def test_f14_designs(f14_pilot):
+    """The rule on the F-14 (README): elevation on the K/s row, K_e 2.098, K_edot 0.805, crossover
+    3.10 rad/s; azimuth on the K/s^2 row with T1 moved to 40 s, K_e 1.002, K_edot 2.370, crossover
+    0.691 rad/s. Elevation's remnant closes (B 0.33); the azimuth loop is so sensitive to stick noise
+    that its remnant alone would carry 24 times its error variance, so it is scaled by the remnant-free
+    variance. Every combination of held switches decays (slowest -0.0082 1/s)."""
     el, az = f14_pilot.designs
-    assert (el.row, el.params.k) == ("K/s", 1) and el.crossover_rad_s > 2.0
-    assert az.params.k in (2, 3) and az.crossover_rad_s >= 0.5
-    for d in (el, az):
+    expected = ((el, "K/s", 5.0, 2.0977, 0.80474, 3.0979), (az, "K/s^2", 40.0, 1.0018, 2.3702, 0.69077))
+    for d, row, T1, K_e, K_edot, crossover in expected:
+        assert (d.row, d.sign, d.params.T1_s) == (row, 1, T1)
+        assert (d.params.K_e, d.params.K_edot, d.crossover_rad_s) == pytest.approx((K_e, K_edot, crossover), rel=1e-4)
         lo, hi = d.K_e_range
-        assert lo < abs(d.params.K_e) < hi
-        assert abs(d.params.K_edot) < d.K_edot_range[1]
-    assert f14_pilot.growth_rates[(0, 0)] < 0
-    # elevation's remnant closes; the azimuth loop is so sensitive to stick noise that its remnant
-    # alone would carry more than its error variance (B_ii >= 1): it is scaled by the remnant-free A
+        assert lo < d.params.K_e < hi and d.params.K_edot == pytest.approx(0.95 * d.K_edot_range[1], rel=1e-12)
     pred = f14_pilot.prediction
-    assert pred.running.tolist() == [True, False] and pred.B[1, 1] > 1
+    assert pred.running.tolist() == [True, False]
+    assert (pred.B[0, 0], pred.B[1, 1]) == pytest.approx((0.32843, 24.107), rel=1e-4)
+    rates = f14_pilot.growth_rates
+    assert rates[(0, 0)] == pytest.approx(-0.011234, rel=1e-3) and max(rates.values()) == pytest.approx(-0.0082, rel=1e-3)
 
 
 def test_f14_flies_with_the_structural_pilot(task, f14_pilot):

@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from ..pilots.ocm.reading import read_parameters
 from ..pilots.ocm.solver import OcmParameters, OcmSolution, db_to_ratio, optimal_attention, solve
+from ..prediction import complete
 from ..task import Task
 
 SCORES = ("mu_error_deg", "lambda_deg", "los_deg", "delta_ep_in", "delta_ap_in")
@@ -34,7 +35,7 @@ class Point:
 
 
 def _scores(task: Task, solution: OcmSolution) -> dict[str, float]:
-    ms = task.signals.mean_squares({k: v**2 for k, v in solution.output_rms().items()})
+    ms = complete(task.plant, {k: v**2 for k, v in solution.output_rms().items()})
     return {name: float(np.sqrt(ms[name])) for name in task.scores}
 
 

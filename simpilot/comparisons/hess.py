@@ -29,7 +29,8 @@ from ..errors import SimulationError
 from ..linear.statespace import StateSpace
 from ..loop import Loop
 from ..pilots.structural.block import StructuralPilot
-from ..pilots.structural.model import (TOPOLOGIES, Y_M_FORMS, HessCase, StructuralModel, rate_loop_critical_ratio)
+from ..pilots.structural.model import (TOPOLOGIES, Y_M_FORMS, HessCase, StructuralAxis, StructuralModel,
+                                       rate_loop_critical_ratio)
 from ..pilots.structural.prediction import averaged_prediction
 from ..pilots.structural.reading import read_cases
 from ..plant import DesignPlant, VehicleModel
@@ -135,7 +136,7 @@ def run_case(case: HessCase, exp: dict, seed: int) -> CaseResult:
     ex = experiment(case, exp)
     model = StructuralModel(case.params)
     s, dt = ex.sines, ex.dt_s
-    pred = averaged_prediction(ex.plant, [StructuralPilot(model, case.element, dt, "error", "u")])
+    pred = averaged_prediction(ex.plant, [StructuralAxis(model, case.element, "error", "u")])
     # B >= 1: the running-variance scaling has no fixed point, so it is held at the remnant-free A
     B, running, sigma2 = pred.B[0, 0], bool(pred.running[0]), pred.error_variance[0]
     pilot = StructuralPilot(model, case.element, dt, "error", "u",
@@ -186,7 +187,7 @@ def write_outputs(results: list[CaseResult], out: Path) -> list[Path]:
     written = []
     rows = []
     md = ["# Hess structural model: switch-averaged describing function vs a real switch", "",
-          "Reading of Fig. 1 used: Y_m = K2 s / (s + 1/T2)^k, Y_f and Y_m both fed back from u_delta. "
+          "Reading of Fig. 1 used: Y_m = K2 s / (s + 1/T2)^k with T2 = T1, Y_f and Y_m both fed back from u_delta. "
           "Critical ratio = critical K_edot of the switch-1 (error-rate) loop / Table 1 K_edot "
           "('none': no gain stabilises that loop). Differences are measured minus model, averaged over the "
           "forcing (or gap) frequencies, mean and 95 % CI over runs. Remnant: error-injected, normalised by "

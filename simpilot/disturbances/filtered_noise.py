@@ -5,9 +5,8 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-import scipy.linalg
 
-from ..linear.statespace import noise_covariance, stationary_covariance
+from ..linear.statespace import stationary_covariance
 from ..linear.stepper import LinearStepper
 from ..noise import NoiseSource
 from ..signals import Signal
@@ -23,10 +22,8 @@ class FilteredNoise:
 
     def __init__(self, filt: ShapingFilter, dt: float):
         self.filter, self.dt = filt, dt
-        W = np.array([[filt.intensity]])
-        self._Phi = scipy.linalg.expm(filt.A * dt)
-        self._L = np.linalg.cholesky(noise_covariance(filt.A, filt.E, W, dt))
-        self._X0T = np.linalg.cholesky(stationary_covariance(filt.A, filt.E, W)).T
+        self._Phi, self._L = filt.discretised(dt)
+        self._X0T = np.linalg.cholesky(stationary_covariance(filt.A, filt.E, np.array([[filt.intensity]]))).T
         self.output_signals: tuple[Signal, ...] = filt.model.outputs
         self._noise = NoiseSource(filt.A.shape[0])
         self.observe(filt.model.output_names)

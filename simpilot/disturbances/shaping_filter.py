@@ -12,10 +12,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.linalg
 from scipy import integrate, optimize
 
 from ..errors import ConfigError
-from ..linear.statespace import StateSpace, stationary_covariance
+from ..linear.statespace import StateSpace, noise_covariance, stationary_covariance
 
 if TYPE_CHECKING:
     from .sines import SinesDesign
@@ -61,6 +62,12 @@ class ShapingFilter:
         """Var r = c X c' with A X + X A' + E W E' = 0."""
         X = stationary_covariance(self.A, self.E, np.array([[self.intensity]]))
         return float(self.c @ X @ self.c)
+
+    def discretised(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(Phi, L): x_d[k+1] = Phi x_d[k] + L z[k], z ~ N(0, I), exact: Phi = e^{A dt} and
+        L L' = int_0^dt e^{As} E W E' e^{A's} ds (Van Loan)."""
+        W = np.array([[self.intensity]])
+        return scipy.linalg.expm(self.A * dt), np.linalg.cholesky(noise_covariance(self.A, self.E, W, dt))
 
     def band_power(self, lo: float, hi: float) -> float:
         """(1/pi) int_lo^hi S(omega) d omega: variance carried by the band [lo, hi]."""

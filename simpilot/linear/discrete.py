@@ -2,8 +2,8 @@
 
 A `DiscreteSystem` is x[k+1] = Phi x[k] + G u[k], y[k] = C x[k] + D u[k]; its last `noise_inputs`
 inputs are unit white noises n[k] ~ N(0, I). Series (`then`), side-by-side (`beside`) and routed
-(`route`) connections build a pilot's map from its parts; `feedback_matrix` closes a loop and
-`growth_rate` reads its stability.
+(`route`) connections build a pilot's map from its parts; `feedback` closes a loop and `growth_rate`
+reads its stability.
 """
 
 from __future__ import annotations
@@ -81,17 +81,36 @@ def route(channels: Sequence[DiscreteSystem], inputs: Sequence[int], outputs: Se
     return DiscreteSystem.gain(into).then(together).then(DiscreteSystem.gain(out))
 
 
-def feedback_matrix(plant: DiscreteSystem, controller: DiscreteSystem) -> np.ndarray:
-    """State matrix over [x_p; x_c] of the loop u = controller(y), y = plant(u) (positive feedback):
-    with u = F (C_c x_c + D_c C_p x_p), F = (I - D_c D_p)^-1, and y = C_p x_p + D_p u."""
-    m = controller.D.shape[0]
-    I_DD = np.eye(m) - controller.D @ plant.D
+def feedback(plant: DiscreteSystem, controller: DiscreteSystem, n_fed: int | None = None,
+             n_seen: int | None = None) -> DiscreteSystem:
+    """The loop u = controller([y; n]), [y; z] = plant([u; e]) (positive feedback): the plant's first
+    `n_fed` inputs u are the controller's outputs, the controller's first `n_seen` inputs y the plant's
+    first outputs (default: all of both). Returns the closed loop over [x_p; x_c] with inputs [e; n]
+    and outputs [y; z; u]; its noise inputs are the plant's, then the controller's.
+
+    With F = (I - D_cy D_py,u)^-1:  u = F (D_cy C_py x_p + C_c x_c + D_cy D_py,e e + D_cn n)."""
+    n_fed = plant.G.shape[1] - plant.noise_inputs if n_fed is None else n_fed
+    n_seen = plant.C.shape[0] if n_seen is None else n_seen
+    n_p, n_c = plant.n_states, controller.n_states
+    G_u, G_e = plant.G[:, :n_fed], plant.G[:, n_fed:]
+    D_u, D_e = plant.D[:, :n_fed], plant.D[:, n_fed:]
+    C_y, D_yu, D_ye = plant.C[:n_seen], D_u[:n_seen], D_e[:n_seen]
+    G_y, G_n = controller.G[:, :n_seen], controller.G[:, n_seen:]
+    D_y, D_n = controller.D[:, :n_seen], controller.D[:, n_seen:]
+    I_DD = np.eye(n_fed) - D_y @ D_yu
     if abs(np.linalg.det(I_DD)) < 1e-12:
         raise NumericalError("the feedback loop is not well posed (I - D_c D_p is singular)")
     F = np.linalg.inv(I_DD)
-    u = F @ np.hstack([controller.D @ plant.C, controller.C])  # u over [x_p; x_c]
-    y = np.hstack([plant.C, np.zeros((plant.C.shape[0], controller.Phi.shape[0]))]) + plant.D @ u
-    return scipy.linalg.block_diag(plant.Phi, controller.Phi) + np.vstack([plant.G @ u, controller.G @ y])
+    U_x = F @ np.hstack([D_y @ C_y, controller.C])           # u over [x_p; x_c]
+    U_e, U_n = F @ D_y @ D_ye, F @ D_n                        # u over e and n
+    Y_x = np.hstack([C_y, np.zeros((n_seen, n_c))]) + D_yu @ U_x
+    Y_e, Y_n = D_ye + D_yu @ U_e, D_yu @ U_n
+    Phi = scipy.linalg.block_diag(plant.Phi, controller.Phi) + np.vstack([G_u @ U_x, G_y @ Y_x])
+    G = np.block([[G_e + G_u @ U_e, G_u @ U_n], [G_y @ Y_e, G_n + G_y @ Y_n]])
+    C = np.vstack([np.hstack([plant.C, np.zeros((plant.C.shape[0], n_c))]) + D_u @ U_x, U_x])
+    D = np.vstack([np.hstack([D_e + D_u @ U_e, D_u @ U_n]), np.hstack([U_e, U_n])])
+    return DiscreteSystem(Phi, G.reshape(n_p + n_c, -1), C, D.reshape(C.shape[0], -1),
+                          noise_inputs=plant.noise_inputs + controller.noise_inputs)
 
 
 def growth_rate(M: np.ndarray, dt: float, slowest_rad_s: float = 0.0) -> np.ndarray:
@@ -106,7 +125,24 @@ def growth_rate(M: np.ndarray, dt: float, slowest_rad_s: float = 0.0) -> np.ndar
     return np.max(s, axis=-1)
 
 
+def discrete_lyapunov(M: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """P = M P M' + Q (M stable): P = sum_k M^k Q M'^k by doubling, P <- P + A P A', A <- A^2, which sums
+    positive semi-definite terms only and so stays accurate however close the spectral radius is to 1
+    (scipy's bilinear solver loses the F-14 OCM's 486-state motion-cue loop, radius 0.99996)."""
+    rho = float(np.max(np.abs(np.linalg.eigvals(M)), initial=0.0))
+    if rho >= 1:
+        raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
+    P, A = 0.5 * (Q + Q.T), M
+    for _ in range(64):  # rho^(2^64) is negligible for any rho < 1 a double can hold
+        step = A @ P @ A.T
+        P = P + step
+        if not np.any(step) or np.max(np.abs(step)) <= 1e-17 * np.max(np.abs(P)):
+            return 0.5 * (P + P.T)
+        A = A @ A
+    raise NumericalError(f"the discrete Lyapunov sum did not converge (spectral radius {rho:.12f})")
+
+
 def loop_growth_rate(plant: DiscreteSystem, controller: DiscreteSystem, dt: float,
                      slowest_rad_s: float = 0.0) -> float:
     """`growth_rate` of the loop u = controller(y), y = plant(u)."""
-    return float(growth_rate(feedback_matrix(plant, controller), dt, slowest_rad_s))
+    return float(growth_rate(feedback(plant, controller).Phi, dt, slowest_rad_s))

@@ -43,7 +43,6 @@ class ModelFile:
     name: str
     source: str
     path: Path
-    text: str
     model: StateSpace  # inputs: the controls, then the exogenous inputs
     n_exogenous: int
     operating_point: dict[str, float]
@@ -109,7 +108,7 @@ class _Rows:
 def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: bool = False) -> ModelFile:
     """Read and compose a linear-model file; every inconsistency is a ConfigError naming the entry.
     A vehicle has controls and exogenous inputs but no white noise; a disturbance filter has noise only."""
-    root, text = read_toml(path)
+    root, _ = read_toml(path)
     meta = root.section("model")
     states = _signals(root, "states")
     exogenous = _signals(root, "exogenous")
@@ -223,7 +222,6 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
         name=meta.string("name"),
         source=meta.string("source", ""),
         path=Path(path),
-        text=text,
         model=model,
         n_exogenous=len(exogenous),
         operating_point=operating_point,

@@ -16,19 +16,7 @@ class ScoreAccumulator:
 
     def __init__(self, scores: tuple[str, ...], signals: SignalMap, start_tick: int):
         self.scores, self.start_tick, self._map = tuple(scores), start_tick, signals
-        squared: list[str] = []
-
-        def add(name: str) -> None:
-            kind, i = signals.source(name)
-            if kind == "derived" and signals.derived[i].root_sum_square:
-                for term, _ in signals.derived[i].terms:
-                    add(term)
-            elif name not in squared:
-                squared.append(name)
-
-        for name in self.scores:
-            add(name)
-        self.signals = tuple(squared)  # what the sink reads: the scores' mean-square ancestors
+        self.signals = signals.mean_square_terms(self.scores)  # what the sink reads
         self._sum = np.zeros((0, len(self.signals)))
         self.n_ticks = 0
 

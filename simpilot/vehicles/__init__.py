@@ -1,15 +1,25 @@
-"""Vehicles: what is flown. A task names a vehicle file; its kind decides the block."""
+"""Vehicles: what is flown. A task names a vehicle file; the file's kind (its first table) picks the block."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ..blocks import Vehicle
+from ..config import read_toml
+from ..errors import ConfigError
 from .linear import LinearVehicle, load_linear_vehicle
 
-
-def load_vehicle(path: str | Path, dt: float) -> LinearVehicle:
-    """The vehicle block of a vehicle file (a linear model file: ``[model]`` with its states and rows)."""
-    return load_linear_vehicle(path, dt)
+#: vehicle kinds: the table that marks a vehicle file of that kind -> the loader of its block
+KINDS = {"model": load_linear_vehicle}  # a linear-model file (`linear.model_file`)
 
 
-__all__ = ["LinearVehicle", "load_vehicle"]
+def load_vehicle(path: str | Path, dt: float) -> Vehicle:
+    """The vehicle block of a vehicle file."""
+    root, _ = read_toml(path)
+    kinds = [k for k in KINDS if root.has(k)]
+    if len(kinds) != 1:
+        raise ConfigError(f"{path}: a vehicle file has exactly one of the tables {', '.join(f'[{k}]' for k in KINDS)}")
+    return KINDS[kinds[0]](path, dt)
+
+
+__all__ = ["KINDS", "LinearVehicle", "load_vehicle"]

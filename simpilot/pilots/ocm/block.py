@@ -20,7 +20,6 @@ continuous-time OCM; `discrete_system` is this map exactly, so the loop's own st
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from ...blocks import Needs
 from ...delay import DelayLine
@@ -46,7 +45,7 @@ class OcmPilot:
         self._offsets = None if display_offsets is None else display_offsets[:, None]
         n1, m, ny = s.A1.shape[0], s.T_N.shape[0], s.C1.shape[0]
         self._sizes = (n1, m, ny)
-        Mt = scipy.linalg.expm(s.A1 * s.params.delay_s)
+        Mt = s.predictor
         self._filter = zoh(s.A1 - s.K @ s.C1, np.hstack([s.B1, s.K]), dt)
         self._motor = zoh(-np.linalg.inv(s.T_N), np.linalg.inv(s.T_N), dt)
         pred = zoh(s.A1, s.B1, dt)

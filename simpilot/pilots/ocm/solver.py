@@ -23,7 +23,7 @@ System x' = A x + B u + E w (w white, intensity W), displays y = C x + D u.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -79,20 +79,16 @@ class OcmSolution:
     A1: np.ndarray
     B1: np.ndarray
     C1: np.ndarray  # displays over chi
-    E1: np.ndarray
-    W1: np.ndarray
+    predictor: np.ndarray  # e^{A1 tau}
     L: np.ndarray  # Lbar: u_c = -L chi_hat (zero on the u part)
     T_N: np.ndarray
     rate_weights: np.ndarray
     K: np.ndarray  # filter gain
-    Sigma: np.ndarray  # filter error covariance of chi(t - tau)
     V_y: np.ndarray  # observation-noise intensities (diagonal)
     V_u: np.ndarray  # motor-noise intensities (diagonal)
     X: np.ndarray  # covariance of chi
-    X_hat: np.ndarray
     threshold_gains: np.ndarray
     iterations: int
-    history: list[float] = field(default_factory=list)
 
     @property
     def n_x(self) -> int:
@@ -121,7 +117,7 @@ class OcmSolution:
         = -Lbar e^{A1 tau} F K y_p, F = (sI - A1 + K C1)^-1, then u = (T_N s + I)^-1 u_c."""
         n = self.A1.shape[0]
         I_n = np.eye(n)
-        Mt = scipy.linalg.expm(self.A1 * self.params.delay_s)
+        Mt = self.predictor
         nu = self.T_N.shape[0]
         out = []
         for w in np.atleast_1d(omega_rad_s):
@@ -234,7 +230,7 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
         X_hat = scipy.linalg.solve_continuous_lyapunov(Acl, -0.5 * (drive + drive.T))
         Sigma_p = Mt @ Sigma @ Mt.T + noise_covariance(A1, E1, W1, tau)
         X = X_hat + Sigma_p
-        return 0.5 * (X + X.T), X_hat, Sigma, K, W1
+        return 0.5 * (X + X.T), K
 
     def intensities(X):
         var_y = np.maximum(np.einsum("ij,jk,ik->i", C1, X, C1), 1e-300)
@@ -248,26 +244,24 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     # start: the loop's variances with observation noise scaled to the open-loop display level
     V_y = np.eye(len(didx)) * np.pi * params.observation_noise_ratio
     V_u = np.eye(m) * np.pi * params.motor_noise_ratio * 1e-2
-    history = []
+    change = float("nan")
     for it in range(1, max_iter + 1):
-        X, X_hat, Sigma, K, W1 = covariance(V_y, V_u)
+        X, K = covariance(V_y, V_u)
         if not np.all(np.isfinite(X)):
             raise OcmError(f"non-finite covariance at iteration {it}")
         V_y_new, V_u_new, N = intensities(X)
         old = np.concatenate([np.diag(V_y), np.diag(V_u)])
         new = np.concatenate([np.diag(V_y_new), np.diag(V_u_new)])
         change = float(np.max(np.abs(np.log(new / old))))
-        history.append(change)
         V_y = np.diag(np.exp((1 - damping) * np.log(np.diag(V_y)) + damping * np.log(np.diag(V_y_new))))
         V_u = np.diag(np.exp((1 - damping) * np.log(np.diag(V_u)) + damping * np.log(np.diag(V_u_new))))
         if change < tol:
             V_y, V_u = V_y_new, V_u_new
-            X, X_hat, Sigma, K, W1 = covariance(V_y, V_u)
+            X, K = covariance(V_y, V_u)
             _, _, N = intensities(X)
-            return OcmSolution(params, model, A1, B1, C1, E1, W1, Lbar, T_N, g, K, Sigma, V_y, V_u,
-                               X, X_hat, N, it, history)
+            return OcmSolution(params, model, A1, B1, C1, Mt, Lbar, T_N, g, K, V_y, V_u, X, N, it)
     raise OcmError(f"noise fixed point did not converge in {max_iter} iterations "
-                   f"(last relative change {history[-1]:.2e}; try more damping)")
+                   f"(last relative change {change:.2e}; try more damping)")
 
 
 def optimal_attention(model: StateSpace, W: np.ndarray, params: OcmParameters,

@@ -26,7 +26,7 @@ from ...linear.statespace import whole_ticks, zoh
 from ...noise import NoiseSource
 from ...plant import DesignPlant
 from ...prediction import Prediction, complete
-from .model import ControlledElement, StructuralModel, inner_state_space
+from .model import ControlledElement, StructuralAxis, StructuralModel, frozen_system, inner_state_space
 from .prediction import AveragedPrediction, averaged_prediction
 
 MODEL = "switch-averaged loop (Hess Eqs 6-7) with the remnant closure"
@@ -81,20 +81,16 @@ class StructuralPilot:
 
     def predict(self, plant: DesignPlant) -> Prediction:
         """The switch-averaged prediction of this axis closing `plant`."""
-        return Prediction(MODEL, complete(plant, averaged_prediction(plant, [self]).variance))
+        return Prediction(MODEL, complete(plant, averaged_prediction(plant, [self.axis]).variance))
 
-    def discrete_system(self, position: int) -> DiscreteSystem:
-        """The exact map display[k] -> u[k] that `step` runs with the switch held in `position`
-        and no remnant."""
-        p, dt = self.model.p, self.dt
-        inner = DiscreteSystem(self._PhiT.T, self._GT.T, self._CT.T, np.zeros((1, 1)))
-        if position == 0:
-            path = DiscreteSystem.gain(p.display_gain * p.K_e)
-        else:
-            difference = DiscreteSystem(np.zeros((1, 1)), np.ones((1, 1)), np.array([[-1 / dt]]), np.array([[1 / dt]]))
-            path = DiscreteSystem.gain(p.display_gain).then(difference).then(DiscreteSystem.delay(self._d1)) \
-                .then(DiscreteSystem.gain(p.K_edot))
-        return path.then(DiscreteSystem.delay(self._d0)).then(inner)
+    @property
+    def axis(self) -> StructuralAxis:
+        return StructuralAxis(self.model, self.element, self.displays[0], self.controls[0])
+
+    def frozen_system(self, position: int) -> DiscreteSystem:
+        """The exact map display[k] -> u[k] that `step` runs with the switch held in `position` and no
+        remnant (`model.frozen_system`)."""
+        return frozen_system(self.model, position, self.dt)
 
     def _draw_dwell(self, position: np.ndarray) -> np.ndarray:
         lo, hi = self._dwell1
@@ -193,13 +189,16 @@ class StructuralAxesPilot:
             self._u[j] = axis.step(displays[:, i:i + 1])[:, 0]
         return self._u.T
 
-    def discrete_system(self, positions: tuple[int, ...]) -> DiscreteSystem:
+    def frozen_system(self, positions: tuple[int, ...]) -> DiscreteSystem:
         """Displays -> controls (task order) with each axis's switch held."""
-        return route([a.discrete_system(pos) for a, pos in zip(self.axes, positions)], self._in, self._out,
+        return route([a.frozen_system(pos) for a, pos in zip(self.axes, positions)], self._in, self._out,
                      len(self.displays), len(self.controls))
 
     def predict(self, plant: DesignPlant) -> Prediction:
         """The switch-averaged prediction; the run-in follows the error-tracking loop (every switch at 0)."""
-        pred = self.prediction if plant is self._plant and self.prediction is not None else averaged_prediction(plant, self.axes)
+        if plant is self._plant and self.prediction is not None:
+            pred = self.prediction
+        else:
+            pred = averaged_prediction(plant, [a.axis for a in self.axes])
         decay = -self.growth_rates[(0,) * len(self.axes)] if self.growth_rates else None
         return Prediction(MODEL, complete(plant, pred.variance), None, decay)

@@ -33,13 +33,13 @@ def design(plant: DesignPlant, settings: StructuralSettings, dt: float) -> Struc
                                 display_offset=None if (y0 := plant.display_offsets([display])) is None else float(y0[0]))
                 for i, (display, control, d) in enumerate(designs)]
 
-    prediction = averaged_prediction(plant, axes())
+    prediction = averaged_prediction(plant, [a.axis for a in axes()])
     pilot = StructuralAxesPilot(axes(prediction.error_variance, prediction.running), plant.controls,
                                 designs=tuple(d for _, _, d in designs), prediction=prediction, plant=plant)
     vehicle = plant.control_to(pilot.displays, plant.controls, dt)
     dwell_max = settings.dwell_1_s[1]
     for positions in itertools.product((0, 1), repeat=len(designs)):
-        rate = loop_growth_rate(vehicle, pilot.discrete_system(positions), dt, settings.rule.slowest_mode_rad_s)
+        rate = loop_growth_rate(vehicle, pilot.frozen_system(positions), dt, settings.rule.slowest_mode_rad_s)
         pilot.growth_rates[positions] = rate
         # error tracking (all switches at 0, where they spend most time) must be stable; a combination
         # with switches at 1 lasts at most one dwell and may not double a mode within it

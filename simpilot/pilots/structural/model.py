@@ -34,6 +34,8 @@ from scipy import signal
 
 from ...analysis import Margins, loop_margins
 from ...errors import NumericalError
+from ...linear.discrete import DiscreteSystem
+from ...linear.statespace import whole_ticks, zoh
 
 
 def polynomial(p) -> np.ndarray:
@@ -204,19 +206,28 @@ class StructuralModel:
         return N, D, self.p.tau_0_s + (self.p.tau_1_s if position == 1 else 0.0)
 
 
-def _rhp_zeros(N: np.ndarray, D: np.ndarray, K: float, tau: float) -> int:
-    """Zeros of D(s) + K N(s) e^{-tau s} in Re s > 0 (argument principle along the imaginary axis:
-    Z = deg D / 2 - Delta arg f(j w)|_0^inf / pi, the tail beyond W taken from D's roots)."""
-    roots = np.roots(D)
-    W = max(1e3, 100 * np.max(np.abs(roots), initial=1.0))
-    while abs(K * np.polyval(N, 1j * W) / np.polyval(D, 1j * W)) > 1e-8:
-        W *= 4
-    w = np.concatenate([[0.0], np.logspace(-4, np.log10(W), 40000)])
-    s = 1j * w
-    f = np.polyval(D, s) + K * np.polyval(N, s) * np.exp(-tau * s)
-    phase = np.unwrap(np.angle(f))
-    tail = float(np.sum(np.pi / 2 - np.angle(1j * W - roots)))
-    return int(round((len(D) - 1) / 2 - (phase[-1] - phase[0] + tail) / np.pi))
+class _RightHalfPlaneZeros:
+    """Zeros of D(s) + K N(s) e^{-tau s} in Re s > 0 for any K (argument principle along the imaginary
+    axis: Z = deg D / 2 - Delta arg f(j w)|_0^inf / pi, the tail beyond W taken from D's roots). The
+    polynomials and the delay are evaluated once per frequency grid (its top W depends on K)."""
+
+    def __init__(self, N: np.ndarray, D: np.ndarray, tau: float):
+        self.N, self.D, self.tau = N, D, tau
+        self.roots = np.roots(D)
+        self.W0 = max(1e3, 100 * np.max(np.abs(self.roots), initial=1.0))
+        self._grids: dict[float, tuple] = {}
+
+    def __call__(self, K: float) -> int:
+        N, D, W = self.N, self.D, self.W0
+        while abs(K * np.polyval(N, 1j * W) / np.polyval(D, 1j * W)) > 1e-8:
+            W *= 4
+        if W not in self._grids:
+            s = 1j * np.concatenate([[0.0], np.logspace(-4, np.log10(W), 40000)])
+            tail = float(np.sum(np.pi / 2 - np.angle(1j * W - self.roots)))
+            self._grids[W] = (np.polyval(D, s), np.polyval(N, s), np.exp(-self.tau * s), tail)
+        d, n, delay, tail = self._grids[W]
+        phase = np.unwrap(np.angle(d + K * n * delay))
+        return int(round((len(D) - 1) / 2 - (phase[-1] - phase[0] + tail) / np.pi))
 
 
 def critical_gains(N: np.ndarray, D: np.ndarray, tau: float) -> list[tuple[float, float]]:
@@ -237,9 +248,10 @@ def critical_gains(N: np.ndarray, D: np.ndarray, tau: float) -> list[tuple[float
     edges = sorted(set(gains))
     bounds = [0.0, *edges, np.inf]
     stable = []
+    zeros = _RightHalfPlaneZeros(N, D, tau)
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         mid = (hi / 2 if lo == 0 else (2 * lo if hi == np.inf else np.sqrt(lo * hi)))
-        if _rhp_zeros(N, D, mid, tau) == 0:
+        if zeros(mid) == 0:
             if stable and stable[-1][1] == lo:
                 stable[-1] = (stable[-1][0], hi)
             else:
@@ -256,10 +268,10 @@ def rate_loop_critical_ratio(case: HessCase, model: StructuralModel | None = Non
         return None
     K = case.params.K_edot
 
-    def log_distance(iv: tuple[float, float]) -> float:
-        if iv[0] <= K <= iv[1]:
+    def log_distance(interval: tuple[float, float]) -> float:
+        if interval[0] <= K <= interval[1]:
             return 0.0
-        return min(abs(np.log(K / edge)) for edge in iv if 0 < edge < np.inf)
+        return min(abs(np.log(K / edge)) for edge in interval if 0 < edge < np.inf)
 
     return float(min(intervals, key=log_distance)[1] / K)
 
@@ -284,3 +296,31 @@ def inner_state_space(model: StructuralModel):
     """(A, B, C, D) of u_c -> u_delta for the time-domain realisation."""
     num, den = model.inner_tf()
     return signal.tf2ss(num, den)
+
+
+def frozen_system(model: StructuralModel, position: int, dt: float) -> DiscreteSystem:
+    """The sampled pilot with the switch held in `position` and no remnant, e[k] -> u_delta[k], as the
+    realisation runs it: Y_de, then K_e (0) or the backward-difference rate delayed by tau_1 times
+    K_edot (1), delayed by tau_0, into the inner loop's ZOH (u_c held over the tick)."""
+    p = model.p
+    A, B, C, _ = inner_state_space(model)
+    inner_zoh = zoh(A, B, dt)
+    inner = DiscreteSystem(inner_zoh.Phi, inner_zoh.G_late, C, np.zeros((1, 1)))
+    if position == 0:
+        path = DiscreteSystem.gain(p.display_gain * p.K_e)
+    else:
+        difference = DiscreteSystem(np.zeros((1, 1)), np.ones((1, 1)), np.array([[-1 / dt]]), np.array([[1 / dt]]))
+        path = DiscreteSystem.gain(p.display_gain).then(difference).then(
+            DiscreteSystem.delay(whole_ticks(p.tau_1_s, dt, "tau_1"))).then(DiscreteSystem.gain(p.K_edot))
+    return path.then(DiscreteSystem.delay(whole_ticks(p.tau_0_s, dt, "tau_0"))).then(inner)
+
+
+@dataclass(frozen=True)
+class StructuralAxis:
+    """One axis of the structural pilot: its model, the element its remnant is scaled by, and the display
+    and control it joins."""
+
+    model: StructuralModel
+    element: ControlledElement
+    display: str
+    control: str

@@ -10,6 +10,7 @@ import numpy as np
 
 from ...closed_loop import FrequencyLoop
 from ...plant import DesignPlant
+from .model import StructuralAxis
 
 
 @dataclass(frozen=True)
@@ -41,12 +42,12 @@ def _running_axes(B: np.ndarray) -> np.ndarray:
     return f
 
 
-def averaged_prediction(plant: DesignPlant, axes) -> AveragedPrediction:
-    """Frequency-domain statistics of `plant` closed by `axes` (single-axis structural pilots) with the
-    switch averaged: u = Y(jw) e + n (`closed_loop.FrequencyLoop`), n each axis's remnant
-    rho sigma_ed^2 / (K Y_de)^2 (1/T_3)^2 / (w^2 + (1/T_3)^2) at its control."""
-    displays = [a.displays[0] for a in axes]
-    ctrl = [plant.controls.index(a.controls[0]) for a in axes]
+def averaged_prediction(plant: DesignPlant, axes: list[StructuralAxis]) -> AveragedPrediction:
+    """Frequency-domain statistics of `plant` closed by `axes` with the switch averaged: u = Y(jw) e + n
+    (`closed_loop.FrequencyLoop`), n each axis's remnant rho sigma_ed^2 / (K Y_de)^2 (1/T_3)^2 /
+    (w^2 + (1/T_3)^2) at its control."""
+    displays = [a.display for a in axes]
+    ctrl = [plant.controls.index(a.control) for a in axes]
     n_u = len(plant.controls)
 
     def describing_function(omega: np.ndarray) -> np.ndarray:

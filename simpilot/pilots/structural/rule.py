@@ -6,8 +6,8 @@ constraint of guaranteeing only absolute stability in the rate tracking loop". F
 never saw, simpilot takes the Table 1 row of order k and keeps each gain's relation to the
 stability limit that row has on its own element:
 
-1. Y_c = -d e / d u (Hess's sign: e = d - Y_c u); stability is tested on the exact discrete loop the
-   realisation runs (`StructuralPilot.discrete_system`, vehicle ZOH), modes slower than
+1. Y_c = -de/du (Hess's sign: e = r - Y_c u, r the disturbance); stability is tested on the exact
+   discrete loop the realisation runs (`model.frozen_system`, vehicle ZOH), modes slower than
    `slowest_mode_rad_s` left out (they do not matter over a run; the flown loop is checked whole).
 2. For each row (order k), sign and T_1 on a ladder T_1,row 2^j (j = 0, +1, -1, ..., T_1 is "to some
    extent" free): the stable ranges of the switch-0 gain (K_e) and switch-1 gain (K_edot);
@@ -35,11 +35,10 @@ from scipy import signal
 
 from ...analysis import loop_margins
 from ...errors import NumericalError
-from ...linear.discrete import DiscreteSystem, feedback_matrix, growth_rate
+from ...linear.discrete import DiscreteSystem, feedback, growth_rate
 from ...linear.statespace import zoh
 from ...plant import DesignPlant
-from .block import StructuralPilot
-from .model import ControlledElement, HessCase, StructuralModel, StructuralParameters
+from .model import ControlledElement, HessCase, StructuralModel, StructuralParameters, frozen_system
 
 
 @dataclass(frozen=True)
@@ -89,9 +88,7 @@ class AxisDesign:
 
 def _unit(params: StructuralParameters, position: int, dt: float, sign: int) -> DiscreteSystem:
     """The frozen pilot with unit gain (times sign) on the switched path."""
-    p = dataclasses.replace(params, K_e=float(sign), K_edot=float(sign))
-    dummy = ControlledElement("", 1.0, np.array([1.0]), np.array([1.0]))
-    return StructuralPilot(StructuralModel(p), dummy, dt, "e", "u", remnant=False).discrete_system(position)
+    return frozen_system(StructuralModel(dataclasses.replace(params, K_e=float(sign), K_edot=float(sign))), position, dt)
 
 
 def stable_gain_ranges(plant: AxisPlant, unit: DiscreteSystem, dt: float, rule: DesignRule) -> list[tuple[float, float]]:
@@ -100,8 +97,8 @@ def stable_gain_ranges(plant: AxisPlant, unit: DiscreteSystem, dt: float, rule: 
     if np.any(unit.D):
         raise ValueError("stable_gain_ranges needs a strictly proper pilot")
     # with D_c = 0 the loop matrix is affine in the gain: M(K) = M0 + K (M1 - M0)
-    M0 = feedback_matrix(plant.discrete, DiscreteSystem(unit.Phi, unit.G, 0 * unit.C, unit.D))
-    dM = feedback_matrix(plant.discrete, unit) - M0
+    M0 = feedback(plant.discrete, DiscreteSystem(unit.Phi, unit.G, 0 * unit.C, unit.D)).Phi
+    dM = feedback(plant.discrete, unit).Phi - M0
     lo, hi, n = rule.gain_grid
     grid = np.logspace(np.log10(lo), np.log10(hi), n)
 
