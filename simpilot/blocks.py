@@ -6,7 +6,8 @@ Contracts shared by every block:
   block declares; one call serves 1 or 1,000 replicas.
 * Lifecycle: a block is built (read and designed) once; `reset(rng, n_replicas)` starts a run, and
   may be called again to start another; `close()` releases what a run holds (worker threads), and
-  is safe twice and before any reset. The same generator state gives the same numbers.
+  is safe twice and before any reset. `rng` is a generator the loop spawned for this block and this
+  run (a block may draw from it or spawn from it); the same run seed gives the same numbers.
 * Vehicles and disturbances declare `Signal`s (names with units), unique within the block; pilots
   name the signals they read and the vehicle inputs they give. `parameters()` is a JSON-serialisable
   dict of what the block derived or drew (recorded in the run's log).
@@ -126,9 +127,11 @@ class LinearPilot(Pilot, Protocol):
     dt: float  # the tick its discrete system is exact at
 
     def discrete_system(self) -> "DiscreteSystem":
-        """The exact map [displays[k]; n[k]] -> controls[k] that `step` runs, n[k] its unit white noises
-        (`noise_inputs` of them), which it draws as rng.standard_normal((n_ticks, n_replicas,
-        noise_inputs)) read tick by tick from the generator `reset` gave it."""
+        """The exact map [displays[k] - y0; n[k]] -> controls[k] that `step` runs, in deviations from the
+        design plant's operating point (display offsets y0, `DesignPlant.display_offsets`; controls are
+        deviations from trim); n[k] its unit white noises (`noise_inputs` of them), which it draws as
+        rng.standard_normal((n_ticks, n_replicas, noise_inputs)) read tick by tick from the generator
+        `reset` gave it."""
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,9 @@ class Stream:
 
 
 class Sink(Protocol):
-    """Receives the signals of every tick (scores, logs, viewers)."""
+    """Receives the signals of every tick (scores, logs, viewers). The loop starts it and feeds it; whoever
+    made it closes it (the runner, after finishing a log with the run's metadata), because a run's end
+    is not yet the sink's: `close()` on an unfinished log removes it."""
 
     signals: tuple[str, ...] | None  # the signals it reads, or None for every signal of the run
 

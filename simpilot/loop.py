@@ -69,6 +69,14 @@ class RunResult:
         return self.n_ticks * self.dt_s
 
 
+def _unspawned(seed: int | np.random.SeedSequence) -> int | np.random.SeedSequence:
+    """The seed as given, a SeedSequence copied without its children (spawning counts them on the
+    object, so the same SeedSequence passed twice would otherwise give two different runs)."""
+    if isinstance(seed, np.random.SeedSequence):
+        return np.random.SeedSequence(seed.entropy, spawn_key=seed.spawn_key, pool_size=seed.pool_size)
+    return seed
+
+
 class Loop:
     """A vehicle and a disturbance closed by a pilot, the signals named by `signals`."""
 
@@ -94,6 +102,9 @@ class Loop:
 
     def run(self, *, n_replicas: int, seed: int | np.random.SeedSequence, duration_s: float,
             realtime: bool = False, sinks: tuple[Sink, ...] = ()) -> RunResult:
+        """One run of `n_replicas` over `duration_s`, stopped early by Ctrl-C or `request_stop()` at a tick
+        boundary ("interrupted"). The vehicle, disturbance and pilot are closed at its end (a later run
+        resets them again); the sinks are left open for their owner."""
         if n_replicas < 1:
             raise SimulationError(f"replicas must be >= 1, got {n_replicas}")
         if not duration_s > 0 or not np.isfinite(duration_s):
@@ -133,7 +144,7 @@ class Loop:
         vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
         displays_plan, sinks_plan, sink_names, exogenous, sink_cols = self._plans(sinks)
         # the first two children are the disturbance's and the pilot's streams of earlier versions
-        rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(seed).spawn(3)
+        rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(_unspawned(seed)).spawn(3)
         n_inputs = len(vehicle.input_signals)
         u = np.zeros((n_replicas, n_inputs))
         held = u if self._drives_all else np.zeros((n_replicas, n_inputs))

@@ -32,18 +32,20 @@ def drawn_inline():
 
 #: ticks drawn at once: many on a worker thread (fewer hand-overs), few inline (a block stays in cache)
 BLOCK_TICKS = {True: 64, False: 8}
+#: blocks a worker thread may draw ahead of the loop
+QUEUE_BLOCKS = 3
 
 
 class NoiseSource:
     """The noise of one block over its runs: `reset` starts a stream (closing the last), `close` ends it."""
 
-    def __init__(self, width: int, queue_depth: int = 3):
-        self.width, self._depth = width, queue_depth
+    def __init__(self, width: int):
+        self.width = width
         self._stream: _Stream | None = None
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         self.close()
-        self._stream = _Stream(rng, (BLOCK_TICKS[THREADED], n_replicas, self.width), self._depth)
+        self._stream = _Stream(rng, (BLOCK_TICKS[THREADED], n_replicas, self.width))
         self.next = self._stream.next  # bound straight to the stream: the hot path has no extra call
 
     def next(self) -> np.ndarray:
@@ -61,13 +63,13 @@ class NoiseSource:
 
 
 class _Stream:
-    def __init__(self, rng: np.random.Generator, block_shape: tuple[int, int, int], depth: int):
+    def __init__(self, rng: np.random.Generator, block_shape: tuple[int, int, int]):
         self._rng, self._shape = rng, block_shape
         self._current = np.zeros((0, *block_shape[1:]))
         self._i = 0
         self._threaded = THREADED
         if self._threaded:
-            self._queue: queue.Queue = queue.Queue(maxsize=depth)
+            self._queue: queue.Queue = queue.Queue(maxsize=QUEUE_BLOCKS)
             self._stop = threading.Event()
             threading.Thread(target=self._produce, daemon=True).start()
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import json
 import multiprocessing
+import pickle
 import platform
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -110,9 +111,15 @@ def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.See
                   duration_s: float, parallel: bool) -> dict[str, np.ndarray]:
     with noise.drawn_inline() if parallel else contextlib.nullcontext():  # every core runs a chunk
         out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
-    if out.result.status != "completed":
-        raise SimulationError("a Monte Carlo chunk was interrupted")
+    if out.result.status == "interrupted":  # Ctrl-C: the batch ends as interrupted (exit 130), in any process
+        raise KeyboardInterrupt
     return out.scores
+
+
+def _pickled_chunk_scores(blocks: bytes, n_replicas: int, seed: np.random.SeedSequence,
+                          duration_s: float) -> dict[str, np.ndarray]:
+    task, pilot = pickle.loads(blocks)
+    return _chunk_scores(task, pilot, n_replicas, seed, duration_s, parallel=True)
 
 
 def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,
@@ -128,10 +135,12 @@ def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration
         return scores, time.perf_counter() - t0
     sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
     seeds = np.random.SeedSequence(seed).spawn(chunks)
-    # the other chunks in worker processes, the first one here meanwhile
+    # the other chunks in worker processes, the first one here meanwhile; the blocks are pickled before
+    # the first chunk starts (the pool pickles on a thread, which would race with this chunk's reset)
+    blocks = pickle.dumps((task, pilot))
     with ProcessPoolExecutor(chunks - 1, mp_context=multiprocessing.get_context("fork")) as pool:
-        others = pool.map(_chunk_scores, [task] * (chunks - 1), [pilot] * (chunks - 1), sizes[1:], seeds[1:],
-                          [duration_s] * (chunks - 1), [True] * (chunks - 1))
+        others = pool.map(_pickled_chunk_scores, [blocks] * (chunks - 1), sizes[1:], seeds[1:],
+                          [duration_s] * (chunks - 1))
         parts = [_chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, parallel=True)] + list(others)
     scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return scores, time.perf_counter() - t0

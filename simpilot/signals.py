@@ -43,6 +43,13 @@ class Derived:
     root_sum_square: bool = False
 
 
+def refuse_repeats(names: Sequence[str], what: str) -> None:
+    """One ConfigError naming the names listed more than once."""
+    twice = [n for n in dict.fromkeys(names) if list(names).count(n) > 1]
+    if twice:
+        raise ConfigError(f"{what} {', '.join(map(repr, twice))} listed more than once")
+
+
 class SignalMap:
     """The named signals of one run, in log order: vehicle outputs, disturbance outputs, controls,
     derived signals."""
@@ -76,10 +83,12 @@ class SignalMap:
         self._where[name] = where
 
     def check(self, names: Sequence[str], what: str) -> tuple[str, ...]:
-        """`names` as a tuple, or one ConfigError naming the unknown ones and the known signals."""
+        """`names` as a tuple, or one ConfigError naming the unknown ones and the known signals, or the
+        ones listed twice."""
         bad = [n for n in names if n not in self._where]
         if bad:
             raise ConfigError(f"unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(self.names)}")
+        refuse_repeats(names, what)
         return tuple(names)
 
     def source(self, name: str) -> tuple[str, int]:

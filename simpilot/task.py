@@ -21,7 +21,7 @@ from .linear.model_file import ModelFile, load_model_file
 from .pilots import make_pilot
 from .pilots.context import PilotContext
 from .plant import DesignPlant
-from .signals import Derived, Signal, SignalMap
+from .signals import Derived, Signal, SignalMap, refuse_repeats
 from .vehicles import load_vehicle
 
 
@@ -144,6 +144,10 @@ def load_task(path: str | Path, disturbance_kind: str | None = None) -> Task:
     if bad:
         raise ConfigError(f"{root.where}.controls: unknown control {', '.join(map(repr, bad))}; "
                           f"the vehicle's inputs: {', '.join(inputs)}")
+    try:
+        refuse_repeats(task.controls, "control")
+    except ConfigError as exc:
+        raise ConfigError(f"{root.where}.controls: {exc}") from None
     task.shaping_filter  # noqa: B018 (checks the filter and its output now, not at the first run)
     return task
 

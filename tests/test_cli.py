@@ -1,5 +1,6 @@
 """The command line: runs, summaries, one-line errors, Ctrl-C."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -9,7 +10,7 @@ import pytest
 
 from simpilot.cli import main
 from simpilot.sinks.mcap_log import read_log
-from tests.conftest import AIRCRAFT, FILTER, ROOT, TASK, write_variant
+from tests.conftest import AIRCRAFT, FILTER, ROOT, SMALL, TASK, write_variant
 
 
 def run_cli(capsys, *args):
@@ -81,8 +82,16 @@ def test_missing_file(capsys, tmp_path):
          "run", "unknown scored signal 'los'"),
         ("task", 'names = ["delta_ep_in", "delta_ap_in"]', 'names = ["delta_ep_in", "delta_rp_in"]', "run",
          "unknown control 'delta_rp_in'; the vehicle's inputs: delta_ep_in, delta_ap_in"),
+        ("task", '"mu_error_rate_deg_s", "lambda_deg"', '"mu_error_rate_deg_s", "mu_error_deg"', "run",
+         "displays: display 'mu_error_deg' listed more than once"),
+        ("task", 'names = ["delta_ep_in", "delta_ap_in"]', 'names = ["delta_ep_in", "delta_ep_in"]', "run",
+         "controls: control 'delta_ep_in' listed more than once"),
+        ("task", 'name = "mu_error_rate_deg_s"\nthreshold = 0.2       # deg/s', 'name = "mu_error_deg"\nthreshold = 0.2       # deg/s',
+         "predict", "pilots.ocm: OCM display 'mu_error_deg' listed more than once"),
         ("task", 'output = "pipper_deg"', 'output = "pipper"', "run", "unknown filter output 'pipper'"),
         ("filter", "pip2 = -0.5", "pip2 = 0.5", "run", "the shaping filter is not stable"),
+        ("filter", "pip1 = 1.0\npip2 = -0.5", "pip2 = -0.5", "run",
+         "the shaping filter's white noise does not reach every state"),
         ("aircraft", "[[inputs]]\nname = \"delta_ep_in\"", "[[noises]]\nname = \"gust\"\nunit = \"1\"\n[[inputs]]\nname = \"delta_ep_in\"",
          "run", "a vehicle has no white-noise [[noises]]"),
     ],
@@ -126,6 +135,21 @@ def test_ctrl_c_leaves_a_finalised_log(tmp_path):
     n = got["mu_error_deg"].shape[1]
     assert 50 < n < 6000 and got.lateness_s.shape == (n,)
     assert not log.with_name(log.name + ".partial").exists()
+
+
+def test_ctrl_c_ends_a_parallel_monte_carlo_as_interrupted():
+    """Ctrl-C reaches the terminal's whole process group: every chunk stops at a tick boundary."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "simpilot.cli", "montecarlo", str(SMALL), "--replicas", "100", "--chunks", "2",
+         "--run-in", "10", "--window", "100000"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    time.sleep(6)
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.time()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip() == "simpilot: interrupted" and time.time() - t0 < 10
 
 
 @pytest.mark.parametrize("args", [["run"], ["nonsense"]])

@@ -29,6 +29,10 @@ def test_same_seed_same_run_other_seed_other_run(task):
     c = record(task, seed=8)[2].array()
     np.testing.assert_array_equal(a, b)
     assert not np.allclose(a, c)
+    # a SeedSequence passed twice (spawning counts children on it) gives the run of its first use
+    child = np.random.SeedSequence(7).spawn(1)[0]
+    first = record(task, "structural", seed=child)[2].array()
+    np.testing.assert_array_equal(record(task, "structural", seed=child)[2].array(), first)
 
 
 def test_replicas_are_independent_draws(task):

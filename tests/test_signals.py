@@ -41,6 +41,8 @@ def test_bad_maps_are_refused():
         SignalMap(V, D, (Signal("a", "in"),))
     with pytest.raises(ConfigError, match="unknown display 'z'; known: a, b, c"):
         SignalMap(V, D, U).check(["a", "z"], "display")
+    with pytest.raises(ConfigError, match="display 'a' listed more than once"):
+        SignalMap(V, D, U).check(["a", "b", "a"], "display")
 
 
 def test_plan_evaluates_what_it_is_asked_in_order(signals):

@@ -164,6 +164,18 @@ def test_f14_designs(f14_pilot):
     assert rates[(0, 0)] == pytest.approx(-0.011234, rel=1e-3) and max(rates.values()) == pytest.approx(-0.0082, rel=1e-3)
 
 
+def test_f14_prediction_on_a_rebuilt_plant_is_the_designed_one(task, f14_pilot):
+    """predict(plant) on a plant other than the design plant (here an equal one, built again) works its
+    prediction and run-in decay out on that plant."""
+    other = load_task(TASK).plant
+    assert other is not task.plant
+    fresh, kept = f14_pilot.predict(other), f14_pilot.predict(task.plant)
+    assert fresh.slowest_decay_per_s == pytest.approx(kept.slowest_decay_per_s, rel=1e-9)
+    assert fresh.slowest_decay_per_s == pytest.approx(0.011234, rel=1e-3)
+    for name in task.scores:
+        assert fresh.rms(name) == pytest.approx(kept.rms(name), rel=1e-9)
+
+
 def test_f14_flies_with_the_structural_pilot(task, f14_pilot):
     """16 replicas of real switching over a 60 s run-in and the 81.92 s window: the elevation error is
     less than half the hands-off one (the pipper's own RMS, predicted exactly by the null pilot) in

@@ -6,7 +6,6 @@ from typing import Sequence
 
 import numpy as np
 
-from ..linear.statespace import stationary_covariance
 from ..linear.stepper import LinearStepper
 from ..noise import NoiseSource
 from ..signals import Signal
@@ -23,7 +22,7 @@ class FilteredNoise:
     def __init__(self, filt: ShapingFilter, dt: float):
         self.filter, self.dt = filt, dt
         self._Phi, self._L = filt.discretised(dt)
-        self._X0T = np.linalg.cholesky(stationary_covariance(filt.A, filt.E, np.array([[filt.intensity]]))).T
+        self._X0T = filt.stationary_factor().T
         self.output_signals: tuple[Signal, ...] = filt.model.outputs
         self._noise = NoiseSource(filt.A.shape[0])
         self.observe(filt.model.output_names)

@@ -36,6 +36,20 @@ class ShapingFilter:
         if np.max(np.linalg.eigvals(self.model.A).real) >= 0:
             raise ConfigError("the shaping filter is not stable")
         self.model.output_index([self.output], "filter output")
+        self.stationary_factor()  # a filter its noise does not wholly reach is refused here
+
+    @staticmethod
+    def _factor(covariance: np.ndarray) -> np.ndarray:
+        """L with L L' = covariance, for drawing the filter's states."""
+        try:
+            return np.linalg.cholesky(covariance)
+        except np.linalg.LinAlgError:
+            raise ConfigError("the shaping filter's white noise does not reach every state (its state "
+                              "covariance is singular): remove the states it does not reach") from None
+
+    def stationary_factor(self) -> np.ndarray:
+        """L with L L' = X, the stationary state covariance (A X + X A' + E W E' = 0)."""
+        return self._factor(stationary_covariance(self.A, self.E, np.array([[self.intensity]])))
 
     @property
     def A(self) -> np.ndarray:
@@ -67,7 +81,7 @@ class ShapingFilter:
         """(Phi, L): x_d[k+1] = Phi x_d[k] + L z[k], z ~ N(0, I), exact: Phi = e^{A dt} and
         L L' = int_0^dt e^{As} E W E' e^{A's} ds (Van Loan)."""
         W = np.array([[self.intensity]])
-        return scipy.linalg.expm(self.A * dt), np.linalg.cholesky(noise_covariance(self.A, self.E, W, dt))
+        return scipy.linalg.expm(self.A * dt), self._factor(noise_covariance(self.A, self.E, W, dt))
 
     def band_power(self, lo: float, hi: float) -> float:
         """(1/pi) int_lo^hi S(omega) d omega: variance carried by the band [lo, hi]."""

@@ -5,8 +5,8 @@ sim time in ns): time_s (double, field 1), replica (repeated fixed32: 0 .. n-1, 
 then every signal of the task as a repeated double with one value per replica (fields 3, 4,
 ...). One message per tick whatever the number of replicas keeps logging cheap for batches.
 Real-time runs add ``/simpilot/timing`` (lateness of each tick). A metadata record
-``simpilot.run`` holds the task and aircraft files, seed, dt, versions, signal units,
-disturbance phases and the run status.
+``simpilot.run`` holds the task, vehicle and disturbance-filter files, seed, dt, versions, signal
+units, every block's parameters (what it derived or drew, e.g. the sines' phases) and the run status.
 
 The writer encodes blocks of messages at once with numpy: every field is always present
 and fixed-size for a given replica count (packed repeated fields), which is valid protobuf

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ...config import Section
 from ...errors import ConfigError
+from ...signals import refuse_repeats
 from ..context import PilotContext
 from .solver import Display, OcmParameters, db_to_ratio
 
@@ -51,6 +52,10 @@ def read_parameters(sec: Section, context: PilotContext, variant: str | None = N
         if not variants.has(variant):
             raise ConfigError(f"unknown OCM variant {variant!r}; known: {', '.join(variants.data) or 'none'}")
         params = apply_variant(params, variants.section(variant))
+    try:
+        refuse_repeats([d.name for d in params.displays], "OCM display")
+    except ConfigError as exc:
+        raise ConfigError(f"{sec.where}: {exc}") from None
     return params
 
 

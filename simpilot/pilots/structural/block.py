@@ -21,7 +21,7 @@ import numpy as np
 from ...blocks import Needs
 from ...delay import DelayLine
 from ...errors import ConfigError
-from ...linear.discrete import DiscreteSystem, route
+from ...linear.discrete import DiscreteSystem, loop_growth_rate, route
 from ...linear.statespace import whole_ticks, zoh
 from ...noise import NoiseSource
 from ...plant import DesignPlant
@@ -163,13 +163,14 @@ class StructuralAxesPilot:
 
     def __init__(self, axes: list[StructuralPilot], controls: tuple[str, ...], *, designs: tuple = (),
                  prediction: AveragedPrediction | None = None, plant: DesignPlant | None = None,
-                 growth_rates: dict[tuple[int, ...], float] | None = None):
+                 growth_rates: dict[tuple[int, ...], float] | None = None, slowest_mode_rad_s: float = 0.0):
         self.axes, self.controls = axes, tuple(controls)
         self.displays = tuple(dict.fromkeys(a.displays[0] for a in axes))
         self._in = [self.displays.index(a.displays[0]) for a in axes]
         self._out = [self.controls.index(a.controls[0]) for a in axes]
         self.designs, self.prediction, self._plant = designs, prediction, plant
         self.growth_rates = growth_rates or {}
+        self.slowest_mode_rad_s = slowest_mode_rad_s  # slower modes are left out of the growth rates
 
     def parameters(self) -> dict:
         """Per axis: the parameters flown and how the remnant is scaled (recorded in run logs)."""
@@ -196,9 +197,16 @@ class StructuralAxesPilot:
 
     def predict(self, plant: DesignPlant) -> Prediction:
         """The switch-averaged prediction; the run-in follows the error-tracking loop (every switch at 0)."""
-        if plant is self._plant and self.prediction is not None:
-            pred = self.prediction
+        tracking = (0,) * len(self.axes)
+        if plant is self._plant and self.prediction is not None and tracking in self.growth_rates:
+            pred, rate = self.prediction, self.growth_rates[tracking]
         else:
-            pred = averaged_prediction(plant, [a.axis for a in self.axes])
-        decay = -self.growth_rates[(0,) * len(self.axes)] if self.growth_rates else None
-        return Prediction(MODEL, complete(plant, pred.variance), None, decay)
+            pred, rate = averaged_prediction(plant, [a.axis for a in self.axes]), self.growth_rate(plant, tracking)
+        return Prediction(MODEL, complete(plant, pred.variance), None, -rate)
+
+    def growth_rate(self, plant: DesignPlant, positions: tuple[int, ...]) -> float:
+        """Growth rate (1/s) of the loop closed on `plant` with the switches held at `positions` (modes
+        slower than slowest_mode_rad_s left out)."""
+        dt = self.axes[0].dt
+        return loop_growth_rate(plant.control_to(self.displays, self.controls, dt), self.frozen_system(positions),
+                                dt, self.slowest_mode_rad_s)

@@ -8,7 +8,6 @@ import itertools
 import numpy as np
 
 from ...errors import NumericalError
-from ...linear.discrete import loop_growth_rate
 from ...plant import DesignPlant
 from .block import StructuralAxesPilot, StructuralPilot
 from .model import StructuralModel
@@ -35,12 +34,11 @@ def design(plant: DesignPlant, settings: StructuralSettings, dt: float) -> Struc
 
     prediction = averaged_prediction(plant, [a.axis for a in axes()])
     pilot = StructuralAxesPilot(axes(prediction.error_variance, prediction.running), plant.controls,
-                                designs=tuple(d for _, _, d in designs), prediction=prediction, plant=plant)
-    vehicle = plant.control_to(pilot.displays, plant.controls, dt)
+                                designs=tuple(d for _, _, d in designs), prediction=prediction, plant=plant,
+                                slowest_mode_rad_s=settings.rule.slowest_mode_rad_s)
     dwell_max = settings.dwell_1_s[1]
     for positions in itertools.product((0, 1), repeat=len(designs)):
-        rate = loop_growth_rate(vehicle, pilot.frozen_system(positions), dt, settings.rule.slowest_mode_rad_s)
-        pilot.growth_rates[positions] = rate
+        rate = pilot.growth_rates[positions] = pilot.growth_rate(plant, positions)
         # error tracking (all switches at 0, where they spend most time) must be stable; a combination
         # with switches at 1 lasts at most one dwell and may not double a mode within it
         limit = 0.0 if not any(positions) else np.log(2) / dwell_max

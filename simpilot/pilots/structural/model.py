@@ -284,7 +284,7 @@ def auto_gain(element: ControlledElement, params: StructuralParameters) -> Contr
     intervals = critical_gains(params.K_e * N, D, tau)  # intervals of the gain multiplier
     if not intervals:
         raise NumericalError(f"{element.name}: the error loop is unstable for every controlled-element gain")
-    finite = [iv for iv in intervals if np.isfinite(iv[1])]
+    finite = [(lo, hi) for lo, hi in intervals if np.isfinite(hi)]
     if not finite:
         raise NumericalError(f"{element.name}: the error loop is stable for all gains; give the gain explicitly")
     lo, hi = finite[-1]
