@@ -179,7 +179,7 @@ class FrequencyLoop:
             return np.sum(np.abs(np.einsum("fsd,fd->fs", T_d, dist.state_amplitudes)) ** 2, axis=0) / 2
         T_d, _ = self._on_grid
         f = dist.filter
-        H_x = np.array([f.state_response(x) for x in OMEGA])
+        H_x = f.state_response(OMEGA)
         return np.trapezoid(np.abs(np.einsum("fsd,fd->fs", T_d, H_x)) ** 2 * f.intensity * OMEGA[:, None],
                             np.log(OMEGA), axis=0) / np.pi
 

@@ -11,7 +11,7 @@ class DelayLine:
     Storage is slot-major, (depth, *sample_shape) with depth = max_delay + 1: every delayed sample is
     one contiguous array, and for samples shaped (width, n_replicas) `history()` is one
     (depth * width, n_replicas) matrix (for a FIR over the whole line). The sample x[k - d] sits in
-    slot `slot(d)`; the next push overwrites slot `position`.
+    slot (position - 1 - d) mod depth; the next push overwrites slot `position`.
     """
 
     def __init__(self, max_delay: int):

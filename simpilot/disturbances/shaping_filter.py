@@ -63,10 +63,11 @@ class ShapingFilter:
     def c(self) -> np.ndarray:
         return self.model.C[self.model.output_index([self.output])[0]]
 
-    def state_response(self, omega_rad_s: float) -> np.ndarray:
-        """(j omega I - A)^-1 E: the state response to a unit complex exponential input."""
-        n = self.A.shape[0]
-        return np.linalg.solve(1j * omega_rad_s * np.eye(n) - self.A, self.E[:, 0])
+    def state_response(self, omega_rad_s: float | np.ndarray) -> np.ndarray:
+        """(j omega I - A)^-1 E: the state response to a unit complex exponential input, (n,) for one
+        frequency, (n_omega, n) for an array of them."""
+        M = 1j * np.asarray(omega_rad_s, float)[..., None, None] * np.eye(self.A.shape[0]) - self.A
+        return np.linalg.solve(M, np.broadcast_to(self.E[:, :1], (*M.shape[:-1], 1)))[..., 0]
 
     def spectrum(self, omega_rad_s: float) -> float:
         """Two-sided power spectral density of r, (unit of r)^2 s / rad."""

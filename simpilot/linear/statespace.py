@@ -14,7 +14,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import ConfigError, NumericalError
-from ..signals import Signal
+from ..signals import Signal, refuse_repeats
 
 
 @dataclass(frozen=True)
@@ -50,10 +50,7 @@ class StateSpace:
             ("output", self.outputs),
             ("noise", self.noises),
         ):
-            names = [s.name for s in group]
-            dup = {x for x in names if names.count(x) > 1}
-            if dup:
-                raise ConfigError(f"duplicate {label} name(s): {', '.join(sorted(dup))}")
+            refuse_repeats([s.name for s in group], f"{label} name")
 
     @property
     def state_names(self) -> list[str]:
