@@ -1,65 +1,146 @@
-"""Command line: ``simpilot run | info | predict | montecarlo | compare``. Errors exit 2 with one line."""
+"""Command line: ``simpilot run | info | predict | montecarlo | compare | recover``.
+
+Exit codes: 0 done, 1 a Monte Carlo check disagrees, 2 bad input or an error (one line on stderr),
+130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM, 141 the output pipe was closed (``| head``).
+Every option is checked when it is parsed; a usage error is one line too.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import signal
 import sys
 from pathlib import Path
 
 from . import __version__
-from .commands import compare, info, montecarlo, predict, run
+from .commands import compare, info, montecarlo, predict, recover, run
 from .comparisons import COMPARISONS
 from .disturbances import KINDS as DISTURBANCE_KINDS
-from .errors import SimpilotError
+from .errors import Interrupted, SimpilotError
 from .pilots import PILOTS
 
 COMMANDS = {"run": run.main, "info": info.main, "montecarlo": montecarlo.main, "predict": predict.main,
-            "compare": compare.main}
+            "compare": compare.main, "recover": recover.main}
+EXIT_ERROR, EXIT_PIPE = 2, 128 + signal.SIGPIPE
+#: SIMPILOT_DEBUG=1 lets an unexpected exception show its traceback
+DEBUG = "SIMPILOT_DEBUG"
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors on one line: ``simpilot: error: ...``, exit 2."""
+
+    def error(self, message: str):
+        command = self.prog.removeprefix("simpilot").strip()
+        self.exit(EXIT_ERROR, f"simpilot: error: {command + ': ' if command else ''}{message} (see {self.prog} --help)\n")
+
+
+def integer(minimum: int, maximum: int | None = None):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            bound = f">= {minimum}" if maximum is None else f"in {minimum}..{maximum}"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
+        return value
+    return parse
+
+
+def seconds(positive: bool):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not math.isfinite(value) or value < 0 or (positive and value == 0):
+            raise argparse.ArgumentTypeError(f"must be a finite number {'> 0' if positive else '>= 0'}, got {text}")
+        return value
+    return parse
+
+
+def file_path(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path")
+    return Path(text)
+
+
+def replica_span(text: str) -> slice:
+    """``A:B`` (replicas A .. B-1), ``A:`` or ``N`` (replica N alone)."""
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            start = int(parts[0])
+            stop = start + 1
+        elif len(parts) == 2:
+            start = int(parts[0]) if parts[0] else 0
+            stop = int(parts[1]) if parts[1] else None
+        else:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a replica span A:B: {text!r}") from None
+    if start < 0 or (stop is not None and stop <= start):
+        raise argparse.ArgumentTypeError(f"not a replica span with 0 <= A < B: {text!r}")
+    return slice(start, stop)
+
+
+SEED = integer(0, 2**128 - 1)
+COUNT = integer(1)
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="simpilot", description="Pilot-in-the-loop flight simulator.")
+    p = _Parser(prog="simpilot", description="Pilot-in-the-loop flight simulator.",
+                epilog="exit codes: 0 ok, 1 Monte Carlo checks failed, 2 bad input or error, "
+                       "130/143 interrupted (SIGINT/SIGTERM), 141 output pipe closed")
     p.add_argument("--version", action="version", version=f"simpilot {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     r = sub.add_parser("run", help="fly a task and print its RMS scores")
-    r.add_argument("task", type=Path, help="task TOML file")
+    r.add_argument("task", type=file_path, help="task TOML file (or a shipped task's name, e.g. f14_tracking)")
     r.add_argument("--pilot", default="crossover", choices=sorted(PILOTS), help="pilot model (default crossover)")
-    r.add_argument("--duration", type=float, default=None, help="seconds of sim time (default: run-in + window)")
-    r.add_argument("--seed", type=int, default=0, help="seed of the run's random generator (default 0)")
-    r.add_argument("--replicas", type=int, default=1, help="independent replicas in one batch (default 1)")
+    r.add_argument("--duration", type=seconds(True), default=None,
+                   help="seconds of sim time (default: run-in + window)")
+    r.add_argument("--seed", type=SEED, default=0, help="seed of the run's random generator (default 0)")
+    r.add_argument("--replicas", type=COUNT, default=1, help="independent replicas in one batch (default 1)")
     r.add_argument("--realtime", action="store_true", help="pace ticks to the wall clock and report lateness")
     r.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default=None,
                    help="override the task's reticle disturbance")
-    r.add_argument("--log", type=Path, default=None,
-                   help="MCAP output (default logs/<task>-<pilot>-seed<N>.mcap)")
+    r.add_argument("--log", type=file_path, default=None,
+                   help="MCAP output (default logs/<task>-<pilot>-seed<N>.mcap; a taken name gives NAME-1, ...)")
+    r.add_argument("--overwrite", action="store_true", help="replace an existing log of that name")
+    r.add_argument("--log-every", type=COUNT, default=1, metavar="N", help="log every N-th tick (default 1)")
+    r.add_argument("--log-replicas", type=replica_span, default=None, metavar="A:B",
+                   help="log replicas A .. B-1 only (default all)")
     r.add_argument("--no-log", action="store_true", help="write no log")
 
     i = sub.add_parser("info", help="summarise a task or aircraft file, eigenvalues beside the printed ones")
-    i.add_argument("file", type=Path)
+    i.add_argument("file", type=file_path)
 
     mc = sub.add_parser("montecarlo", help="replicas against the pilot model's steady-state predictions")
-    mc.add_argument("task", type=Path)
+    mc.add_argument("task", type=file_path)
     mc.add_argument("--pilot", action="append", choices=sorted(PILOTS),
                     help="pilot model (default ocm); repeat to run several and print their scores side by side")
-    mc.add_argument("--replicas", type=int, default=200)
-    mc.add_argument("--seed", type=int, default=0)
-    mc.add_argument("--run-in", type=float, default=None,
+    mc.add_argument("--replicas", type=integer(2), default=200, help="replicas (>= 2, default 200)")
+    mc.add_argument("--seed", type=SEED, default=0)
+    mc.add_argument("--run-in", type=seconds(False), default=None,
                     help="seconds before the window (default: long enough for the slowest loop mode)")
-    mc.add_argument("--window", type=float, default=None, help="scoring window, s (default: the task's)")
+    mc.add_argument("--window", type=seconds(True), default=None, help="scoring window, s (default: the task's)")
     mc.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default="filtered_noise",
                     help="reticle disturbance (default filtered_noise: the OCM's own model)")
-    mc.add_argument("--tolerance", type=float, default=0.02, help="relative agreement bound (default 0.02)")
-    mc.add_argument("--chunks", type=int, default=2,
+    mc.add_argument("--tolerance", type=seconds(False), default=0.02,
+                    help="relative agreement bound, >= 0 (default 0.02)")
+    mc.add_argument("--chunks", type=integer(1, 1024), default=2,
                     help="seeded sub-batches run in parallel processes (default 2; results depend on it)")
 
     cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
     cp.add_argument("name", choices=sorted(COMPARISONS))
-    cp.add_argument("--task", type=Path, default=None, help="task file (default tasks/f14_tracking.toml)")
-    cp.add_argument("--out", type=Path, default=None, help="output folder (default logs/compare/NAME)")
+    cp.add_argument("--task", type=file_path, default=None, help="task file (default: the shipped one)")
+    cp.add_argument("--out", type=file_path, default=None, help="output folder (default logs/compare/NAME)")
 
     pr = sub.add_parser("predict", help="a pilot model's steady-state predictions for a task")
-    pr.add_argument("task", type=Path)
+    pr.add_argument("task", type=file_path)
     pr.add_argument("--pilot", choices=sorted(PILOTS), default="ocm",
                     help="ocm (default): covariance solution; structural: designed parameters and the "
                          "switch-averaged prediction; crossover, none: the frequency-domain loop; each beside the "
@@ -68,22 +149,65 @@ def _parser() -> argparse.ArgumentParser:
     pr.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default=None,
                     help="override the task's reticle disturbance")
     pr.add_argument("--all", action="store_true", help="every signal, state and control, not just the scores")
+
+    rc = sub.add_parser("recover", help="finalise what a killed run's LOG.mcap.partial holds")
+    rc.add_argument("log", type=file_path)
     return p
 
 
+def _conflicts(args: argparse.Namespace) -> str | None:
+    if args.command == "run" and args.no_log:
+        given = [opt for opt, on in (("--log", args.log is not None), ("--overwrite", args.overwrite),
+                                     ("--log-every", args.log_every != 1), ("--log-replicas", args.log_replicas))
+                 if on]
+        if given:
+            return f"run: --no-log conflicts with {', '.join(given)}"
+    if args.command == "run" and args.log_replicas is not None:
+        if args.log_replicas.start >= args.replicas:
+            return f"run: --log-replicas starts at replica {args.log_replicas.start}, beyond the {args.replicas} run"
+    return None
+
+
+def _terminated(signum, _frame):
+    raise Interrupted(signum)
+
+
+def _report(message: str) -> int:
+    print(f"simpilot: error: {message}", file=sys.stderr)
+    return EXIT_ERROR
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version, a usage error (already printed)
+        return exc.code if isinstance(exc.code, int) else EXIT_ERROR
+    conflict = _conflicts(args)
+    if conflict:
+        return _report(conflict)
+    previous = signal.signal(signal.SIGTERM, _terminated)  # SIGTERM ends work like Ctrl-C
     try:
         return COMMANDS[args.command](args)
     except SimpilotError as exc:
-        print(f"simpilot: error: {exc}", file=sys.stderr)
-        return 2
+        return _report(str(exc))
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"simpilot: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + signum
+    except BrokenPipeError:  # the reader went away (| head): no message, no traceback at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_PIPE
     except OSError as exc:
-        print(f"simpilot: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("simpilot: interrupted", file=sys.stderr)
-        return 130
+        where = f"{exc.filename}: " if exc.filename else ""
+        return _report(f"{where}{exc.strerror or exc}")
+    except MemoryError:
+        return _report("out of memory: run fewer replicas at once")
+    except Exception as exc:  # a bug: one line, the traceback on request
+        if os.environ.get(DEBUG):
+            raise
+        return _report(f"internal error {type(exc).__name__}: {exc} (set {DEBUG}=1 for the traceback; please report it)")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -1,16 +1,19 @@
 """Reading TOML data files with one clear message per mistake.
 
 `Section` wraps a TOML table together with where it came from, so every
-accessor can name the file and the key that is wrong.
+accessor can name the file and the key that is wrong. Every key an accessor asks
+for is part of the table's schema; `Section.refuse_unknown` then refuses any
+other key, in the table and in every table it handed out.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from difflib import get_close_matches
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 from .errors import ConfigError
 
@@ -18,53 +21,125 @@ from .errors import ConfigError
 def read_toml(path: str | Path) -> tuple["Section", str]:
     """Parse a TOML file; return its root section and its text (for run metadata)."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder, not a TOML file")
     if not path.is_file():
         raise ConfigError(f"{path}: no such file")
-    text = path.read_text(encoding="utf-8")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
+    text = text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as text-mode reading gives
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: malformed TOML: arrays or tables nested too deeply") from None
     return Section(data, str(path), path.parent), text
+
+
+def label(key: str) -> str:
+    """A key of the file as a message shows it: as written when printable on one line, else quoted."""
+    return key if key.isprintable() else repr(key)
+
+
+def did_you_mean(word: str, options: Iterable[str]) -> str:
+    """The hint "; did you mean 'x'?" for the option closest to `word`, or "" when none is close."""
+    close = get_close_matches(word, list(options), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 @dataclass(frozen=True)
 class Section:
-    """One TOML table, its location for messages, and the folder relative paths start from."""
+    """One TOML table, its location for messages, and the folder relative paths start from.
+
+    It remembers the keys its accessors asked for (present or not: the table's schema) and the
+    child tables it handed out, for `refuse_unknown`."""
 
     data: dict[str, Any]
     where: str
     folder: Path
+    _known: set[str] = field(default_factory=set, init=False, repr=False, compare=False)
+    _tables: dict[str, "Section"] = field(default_factory=dict, init=False, repr=False, compare=False)
+    _arrays: dict[str, list["Section"]] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def _missing(self, key: str) -> ConfigError:
-        return ConfigError(f"{self.where}: missing key '{key}'")
+        return ConfigError(f"{self.where}: missing key '{key}'{self.misspelling(key)}")
+
+    def misspelling(self, key: str) -> str:
+        """For a message that `key` is absent: " (is 'kye' a misspelling of it?)" naming the closest key of the
+        table not asked for so far, or "" when none is close."""
+        close = get_close_matches(key, [k for k in self.data if k not in self._known], n=1)
+        return f" (is {close[0]!r} a misspelling of it?)" if close else ""
+
+    def accept(self, *keys: str) -> None:
+        """Keys of the schema no accessor reads here (documentation such as ``source``)."""
+        self._known.update(keys)
+
+    def refuse_unknown(self, children: bool = True) -> None:
+        """One ConfigError for the first key, of this table or (`children`) of a table it handed out, that is not
+        in its schema, with the closest key of that schema."""
+        for key, value in self.data.items():
+            if key not in self._known:
+                what = ("table" if isinstance(value, dict) else
+                        "array of tables" if isinstance(value, list) and value and all(isinstance(v, dict) for v in value)
+                        else "key")
+                absent = [k for k in self._known if k not in self.data]
+                hint = did_you_mean(key, absent) or did_you_mean(key, self._known) or (
+                    f" (known: {', '.join(sorted(self._known))})" if self._known else " (the table takes no keys)")
+                raise ConfigError(f"{self.where}: unknown {what} {key!r}{hint}")
+        if children:
+            for sec in [*self._tables.values(), *(s for array in self._arrays.values() for s in array)]:
+                sec.refuse_unknown()
 
     def has(self, key: str) -> bool:
+        self._known.add(key)
         return key in self.data
 
+    def get(self, key: str, default: Any = None) -> Any:
+        """The raw value (checked by the caller)."""
+        self._known.add(key)
+        return self.data.get(key, default)
+
     def section(self, key: str, default_empty: bool = False) -> "Section":
+        self._known.add(key)
         value = self.data.get(key)
-        if value is None:
-            if default_empty:
-                return Section({}, f"{self.where}.{key}", self.folder)
+        if value is None and not default_empty:
             raise self._missing(key)
-        if not isinstance(value, dict):
+        if value is not None and not isinstance(value, dict):
             raise ConfigError(f"{self.where}: '{key}' must be a table")
-        return Section(value, f"{self.where}.{key}", self.folder)
+        if key not in self._tables:
+            self._tables[key] = Section(value or {}, f"{self.where}.{label(key)}", self.folder)
+        return self._tables[key]
 
     def sections(self, key: str) -> list["Section"]:
         """An array of tables (``[[key]]``); empty when absent."""
+        self._known.add(key)
         value = self.data.get(key, [])
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise ConfigError(f"{self.where}: '{key}' must be an array of tables ([[{key}]])")
-        return [Section(v, f"{self.where}.{key}[{i}]", self.folder) for i, v in enumerate(value)]
+        if key not in self._arrays:
+            self._arrays[key] = [Section(v, f"{self.where}.{key}[{i}]", self.folder) for i, v in enumerate(value)]
+        return list(self._arrays[key])
 
     def string(self, key: str, default: str | None = None) -> str:
-        value = self.data.get(key, default)
+        value = self.get(key, default)
         if value is None:
             raise self._missing(key)
         if not isinstance(value, str):
             raise ConfigError(f"{self.where}: '{key}' must be a string, got {value!r}")
+        return value
+
+    def name(self, key: str) -> str:
+        """A name (of a signal, a row, a case): a string printable on one line."""
+        value = self.string(key)
+        if not value or not value.isprintable():
+            raise ConfigError(f"{self.where}: '{key}' must be a name on one line, got {value!r}")
         return value
 
     def choice(self, key: str, options: tuple[str, ...], default: str | None = None) -> str:
@@ -75,6 +150,12 @@ class Section:
             )
         return value
 
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self.get(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{self.where}: '{key}' must be true or false, got {value!r}")
+        return value
+
     def number(
         self,
         key: str,
@@ -83,13 +164,13 @@ class Section:
         positive: bool = False,
         nonnegative: bool = False,
     ) -> float:
-        value = self.data.get(key, default)
+        value = self.get(key, default)
         if value is None:
             raise self._missing(key)
         return check_number(value, f"{self.where}: '{key}'", positive=positive, nonnegative=nonnegative)
 
     def integer(self, key: str, default: int | None = None, *, minimum: int | None = None) -> int:
-        value = self.data.get(key, default)
+        value = self.get(key, default)
         if value is None:
             raise self._missing(key)
         if isinstance(value, bool) or not isinstance(value, int):
@@ -99,11 +180,12 @@ class Section:
         return value
 
     def strings(self, key: str) -> list[str]:
-        value = self.data.get(key)
+        """A list of names (strings printable on one line)."""
+        value = self.get(key)
         if value is None:
             raise self._missing(key)
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise ConfigError(f"{self.where}: '{key}' must be a list of strings")
+        if not isinstance(value, list) or not all(isinstance(v, str) and v.isprintable() for v in value):
+            raise ConfigError(f"{self.where}: '{key}' must be a list of strings (names on one line)")
         return list(value)
 
     def path(self, key: str) -> Path:
@@ -111,9 +193,11 @@ class Section:
         return (self.folder / self.string(key)).resolve()
 
     def numbers_except(self, reserved: tuple[str, ...]) -> dict[str, float]:
-        """All keys but the reserved ones, as name -> finite number (matrix-row style tables)."""
+        """All keys but the reserved ones, as name -> finite number (matrix-row style tables); every key
+        of the table is then part of its schema."""
+        self._known.update(self.data)
         return {
-            key: check_number(value, f"{self.where}: entry '{key}'")
+            key: check_number(value, f"{self.where}: entry {key!r}")
             for key, value in self.data.items()
             if key not in reserved
         }

@@ -1,4 +1,7 @@
-"""User-facing errors: the CLI prints their message on one line and exits 2."""
+"""User-facing errors: the CLI prints their message on one line and exits 2; an interrupted run exits
+128 + its signal's number (130 Ctrl-C, 143 SIGTERM)."""
+
+import signal
 
 
 class SimpilotError(Exception):
@@ -16,3 +19,11 @@ class SimulationError(SimpilotError):
 class NumericalError(SimpilotError):
     """A computation on a model fails: an unstable or non-converging model, an unsolvable Riccati
     equation, an ill-posed feedback loop, a plant no design rule can fly."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Work stopped by a signal (SIGINT: Ctrl-C, SIGTERM) at a tick boundary."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = int(signum)

@@ -13,24 +13,49 @@ tick k (t_k = k dt):
 
 Headless runs go as fast as possible; real-time runs wait for each tick's wall-clock deadline
 t0 + k dt and record how late every tick started. Every simulated second the displays, controls
-and sink signals are checked for divergence. Ctrl-C (SIGINT) ends the run after the current tick,
-so logs are always finalised at a tick boundary. BLAS runs on one thread: the loop's products are
+and sink signals are checked for divergence (and `progress(k, lateness so far)` told). Ctrl-C (SIGINT) or SIGTERM
+ends the run after the current tick, so logs are always finalised at a tick boundary. BLAS runs on one thread: the loop's products are
 small, and a second thread only adds contention.
 """
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import threading
 import time
 from dataclasses import dataclass
+from typing import Callable, Iterator
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
-from .errors import ConfigError, SimulationError
+from .errors import ConfigError, Interrupted, SimulationError
 from .signals import SignalMap, column_index
+
+#: the signals that end a run at a tick boundary instead of killing it
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: False in a batch's worker processes, whose parent handles the signals and ends them
+HANDLE_SIGNALS = True
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM over a step that must not be cut (a log's finalisation); one that
+    arrived meanwhile is raised as `Interrupted` after it."""
+    if not HANDLE_SIGNALS or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    arrived: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _: arrived.append(signum)) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if arrived:
+        raise Interrupted(arrived[0])
 
 
 @dataclass(frozen=True)
@@ -63,6 +88,7 @@ class RunResult:
     n_replicas: int
     dt_s: float
     timing: Timing | None
+    stopped_by: int | None = None  # the signal that interrupted the run (SIGINT, SIGTERM), if any
 
     @property
     def time_s(self) -> float:
@@ -95,13 +121,16 @@ class Loop:
             raise ConfigError(f"the vehicle's exogenous inputs {missing} are not outputs of the disturbance")
         signals.check(pilot.displays, "display")
         self._stop = False
+        self._stopped_by: int | None = None
 
-    def request_stop(self) -> None:
-        """Ask the loop to end after the current tick (what Ctrl-C does)."""
+    def request_stop(self, signum: int | None = None) -> None:
+        """Ask the loop to end after the current tick (what Ctrl-C and SIGTERM do)."""
         self._stop = True
+        self._stopped_by = signum
 
     def run(self, *, n_replicas: int, seed: int | np.random.SeedSequence, duration_s: float,
-            realtime: bool = False, sinks: tuple[Sink, ...] = ()) -> RunResult:
+            realtime: bool = False, sinks: tuple[Sink, ...] = (),
+            progress: Callable[[int, np.ndarray | None], None] | None = None) -> RunResult:
         """One run of `n_replicas` over `duration_s`, stopped early by Ctrl-C or `request_stop()` at a tick
         boundary ("interrupted"). The vehicle, disturbance and pilot are closed at its end (a later run
         resets them again); the sinks are left open for their owner."""
@@ -115,7 +144,7 @@ class Loop:
         if needs.max_replicas is not None and n_replicas > needs.max_replicas:
             raise SimulationError(f"pilot {self.pilot.name!r} flies at most {needs.max_replicas} replica(s) at once")
         with threadpool_limits(1, user_api="blas"):
-            return self._run(n_replicas, seed, duration_s, realtime, sinks)
+            return self._run(n_replicas, seed, duration_s, realtime, sinks, progress)
 
     def _plans(self, sinks: tuple[Sink, ...]):
         """Display and sink plans, bound to the outputs the vehicle and the disturbance are asked for."""
@@ -139,7 +168,7 @@ class Loop:
                      else column_index([sink_names.index(n) for n in s.signals]) for s in sinks]
         return displays, recorded, sink_names, exogenous, sink_cols
 
-    def _run(self, n_replicas, seed, duration_s, realtime, sinks) -> RunResult:
+    def _run(self, n_replicas, seed, duration_s, realtime, sinks, progress) -> RunResult:
         n_ticks = int(round(duration_s / self.dt))
         vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
         displays_plan, sinks_plan, sink_names, exogenous, sink_cols = self._plans(sinks)
@@ -151,10 +180,11 @@ class Loop:
         no_exogenous = np.zeros((n_replicas, 0))
         check_every = max(1, int(round(1.0 / self.dt)))
         lateness = np.zeros(n_ticks) if realtime else None
-        self._stop = False
-        previous_handler = None
-        if threading.current_thread() is threading.main_thread():
-            previous_handler = signal.signal(signal.SIGINT, lambda *_: self.request_stop())
+        self._stop, self._stopped_by = False, None
+        previous_handlers = {}
+        if HANDLE_SIGNALS and threading.current_thread() is threading.main_thread():
+            previous_handlers = {sig: signal.signal(sig, lambda signum, _: self.request_stop(signum))
+                                 for sig in STOP_SIGNALS}
         k = 0
         try:
             vehicle.reset(rng_vehicle, n_replicas)
@@ -192,6 +222,8 @@ class Loop:
                 if checking:
                     check_divergence(shown, pilot.displays, k * self.dt, "display")
                     check_divergence(controls, pilot.controls, k * self.dt, "control")
+                    if progress is not None:
+                        progress(k, None if lateness is None else lateness[:k])
                 if recorded_of is not None:
                     values = recorded_of(vehicle_outputs(u, w), forcing, u)
                     if checking:
@@ -202,10 +234,10 @@ class Loop:
                 advance_disturbance()
                 k += 1
         finally:
-            if previous_handler is not None:
-                signal.signal(signal.SIGINT, previous_handler)
+            for sig, handler in previous_handlers.items():
+                signal.signal(sig, handler)
             for block in (vehicle, disturbance, pilot):
                 block.close()
         timing = Timing(self.dt, lateness[:k]) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
-        return RunResult(status, k, n_replicas, self.dt, timing)
+        return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else self._stopped_by)

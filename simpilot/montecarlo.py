@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import progress
 from .errors import SimulationError
 from .prediction import Prediction
 from .runner import run_scores
@@ -68,8 +69,13 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
                chunks: int = 1) -> MonteCarloReport:
     if n_replicas < 2:
         raise SimulationError("a Monte Carlo check needs at least 2 replicas")
-    pilot = task.make_pilot(pilot_name)
-    pred = pilot.predict(task.plant)
+    if window_s is not None and not window_s > 0:
+        raise SimulationError(f"the Monte Carlo window must be > 0 s, got {window_s:g}")
+    if run_in_s is not None and not run_in_s >= 0:
+        raise SimulationError(f"the Monte Carlo run-in must be >= 0 s, got {run_in_s:g}")
+    with progress.stage(f"designing the {pilot_name} pilot and its prediction"):
+        pilot = task.make_pilot(pilot_name)
+        pred = pilot.predict(task.plant)
     decay = None if pred is None else pred.slowest_decay_per_s
     if run_in_s is None:
         run_in_s = task.run_in_s
@@ -78,7 +84,8 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
         run_in_s = float(np.ceil(run_in_s / task.dt_s) * task.dt_s)
     window = task.measurement_s if window_s is None else window_s
     long = dataclasses.replace(task, run_in_s=run_in_s)
-    scores, wall = run_scores(long, pilot, n_replicas=n_replicas, seed=seed, duration_s=run_in_s + window, chunks=chunks)
+    scores, wall = run_scores(long, pilot, n_replicas=n_replicas, seed=seed, duration_s=run_in_s + window, chunks=chunks,
+                              desc=f"Monte Carlo, {pilot_name}")
     checks = []
     for name, rms in scores.items():
         est = mean_ci(rms**2)

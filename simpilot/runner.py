@@ -1,8 +1,8 @@
 """One run of a task: its blocks in the loop with the score and log sinks, and the log's lifecycle;
 batches of replicas split into seeded chunks run in parallel processes.
 
-A completed or Ctrl-C-interrupted run leaves a finalised MCAP whose metadata says which; any error
-removes the unfinished log.
+A completed or interrupted (Ctrl-C, SIGTERM) run leaves a finalised MCAP whose metadata says which;
+any error removes the unfinished log; a killed run leaves a recoverable ``.partial``.
 """
 
 from __future__ import annotations
@@ -12,18 +12,21 @@ import json
 import multiprocessing
 import pickle
 import platform
+import signal
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
-from . import __version__, noise
+from . import __version__, noise, progress
+from . import loop as loop_module
 from .blocks import Pilot
-from .errors import SimulationError
-from .loop import Loop, RunResult
+from .errors import Interrupted, SimulationError
+from .loop import Loop, RunResult, signals_deferred
+from .resources import LogPlan, check_memory
 from .sinks.mcap_log import McapLog
 from .sinks.scores import ScoreAccumulator
 from .task import Task
@@ -78,8 +81,33 @@ def run_metadata(task: Task, loop: Loop, seed: int, n_replicas: int, duration_s:
     }
 
 
+@dataclass(frozen=True)
+class LogRequest:
+    """Where and how much a run logs: `path` (a name already taken gives the next free one,
+    ``STEM-1.mcap``, ... unless `overwrite`), every `every`-th tick, the replicas `replicas`."""
+
+    path: Path
+    overwrite: bool = False
+    every: int = 1
+    replicas: slice | None = None
+
+
+def _request(log: LogRequest | str | Path | None) -> LogRequest | None:
+    return log if log is None or isinstance(log, LogRequest) else LogRequest(Path(log))
+
+
+def log_plan(task: Task, n_replicas: int, duration_s: float, log: LogRequest) -> LogPlan:
+    n_ticks = int(round(duration_s / task.dt_s))
+    return LogPlan(len(task.signals.names), len(range(n_replicas)[log.replicas or slice(None)]),
+                   -(-n_ticks // log.every))
+
+
 def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.SeedSequence = 0,
-        duration_s: float | None = None, realtime: bool = False, log_path: str | Path | None = None) -> RunOutcome:
+        duration_s: float | None = None, realtime: bool = False, log_path: LogRequest | str | Path | None = None,
+        progress: Callable[[int, np.ndarray | None], None] | None = None, memory_share: int = 1) -> RunOutcome:
+    """One run with its scores and (`log_path`) its log. What it needs is checked before the first tick:
+    the log's size against the disk, the memory of `n_replicas` x `memory_share` (batches running at
+    once) against what is available, the log's name (reserved, locked, never an input file)."""
     duration = task.duration_s if duration_s is None else duration_s
     if not duration > task.run_in_s:
         raise SimulationError(
@@ -87,60 +115,115 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
             "(scores are taken after it)"
         )
     loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
+    check_memory(loop, n_replicas * memory_share)
     scores = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
-    log = None if log_path is None else McapLog(log_path)
+    request = _request(log_path)
+    log = None
+    if request is not None:
+        log_plan(task, n_replicas, duration, request).check(request.path)
+        log = McapLog(request.path, overwrite=request.overwrite, every=request.every, replicas=request.replicas,
+                      inputs=(task.path, task.vehicle_path, task.disturbance.filter_path),
+                      metadata=lambda: run_metadata(task, loop, seed, n_replicas, duration))
     sinks = (scores,) if log is None else (scores, log)
     t0 = time.perf_counter()
     try:
-        result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime, sinks=sinks)
+        result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime, sinks=sinks,
+                          progress=progress)
         wall = time.perf_counter() - t0
         path = None
         if log is not None:
-            # the metadata holds what the blocks drew at reset (the sines' phases)
-            meta = run_metadata(task, loop, seed, n_replicas, duration)
-            if result.timing is not None:
-                meta["realtime"] = result.timing.summary()
-            path = log.finish(result.status, meta, None if result.timing is None else result.timing.lateness_s)
+            extra = {} if result.timing is None else {"realtime": result.timing.summary()}
+            with signals_deferred():  # a second Ctrl-C or SIGTERM does not cut the finalisation
+                path = log.finish(result.status, extra, None if result.timing is None else result.timing.lateness_s)
     finally:
         for sink in sinks:  # an unfinished log is removed
             sink.close()
     return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall)
 
 
+#: replica-seconds done by every chunk of a parallel batch (a shared multiprocessing.Value)
+_done = None
+
+
+def _share_progress(done) -> None:
+    global _done
+    _done = done
+
+
+def _init_worker(done) -> None:
+    """A pool worker: Ctrl-C is its parent's to handle (it ends the pool), SIGTERM kills it."""
+    _share_progress(done)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    loop_module.HANDLE_SIGNALS = False
+
+
+def _counter(n_replicas: int, dt_s: float, then: Callable[[], None] | None = None):
+    """A loop progress callback adding this chunk's replica-seconds to the shared counter."""
+    last = [0]
+
+    def update(k: int, _lateness) -> None:
+        with _done.get_lock():
+            _done.value += (k - last[0]) * dt_s * n_replicas
+        last[0] = k
+        if then is not None:
+            then()
+
+    return update
+
+
 def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.SeedSequence,
-                  duration_s: float, parallel: bool) -> dict[str, np.ndarray]:
-    with noise.drawn_inline() if parallel else contextlib.nullcontext():  # every core runs a chunk
-        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s)
-    if out.result.status == "interrupted":  # Ctrl-C: the batch ends as interrupted (exit 130), in any process
-        raise KeyboardInterrupt
+                  duration_s: float, chunks: int, progress=None) -> dict[str, np.ndarray]:
+    with noise.drawn_inline() if chunks > 1 else contextlib.nullcontext():  # every core runs a chunk
+        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s, progress=progress,
+                  memory_share=chunks)
+    if out.result.status == "interrupted":  # the batch ends as interrupted
+        raise Interrupted(out.result.stopped_by or signal.SIGINT)
     return out.scores
 
 
 def _pickled_chunk_scores(blocks: bytes, n_replicas: int, seed: np.random.SeedSequence,
-                          duration_s: float) -> dict[str, np.ndarray]:
+                          duration_s: float, chunks: int) -> dict[str, np.ndarray]:
     task, pilot = pickle.loads(blocks)
-    return _chunk_scores(task, pilot, n_replicas, seed, duration_s, parallel=True)
+    return _chunk_scores(task, pilot, n_replicas, seed, duration_s, chunks, _counter(n_replicas, task.dt_s))
 
 
 def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,
-               chunks: int = 1) -> tuple[dict[str, np.ndarray], float]:
+               chunks: int = 1, desc: str = "Monte Carlo") -> tuple[dict[str, np.ndarray], float]:
     """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in parallel:
     chunk i seeded by SeedSequence(seed).spawn(chunks)[i], the first in this process and the others in
     worker processes; a single chunk runs here with the plain seed. Results depend on (seed, chunks)
-    only."""
+    only. A progress line (replica-seconds of every chunk) shows on a terminal."""
     t0 = time.perf_counter()
     chunks = max(1, min(chunks, n_replicas))
-    if chunks == 1:
-        scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s, parallel=False)
-        return scores, time.perf_counter() - t0
-    sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
-    seeds = np.random.SeedSequence(seed).spawn(chunks)
-    # the other chunks in worker processes, the first one here meanwhile; the blocks are pickled before
-    # the first chunk starts (the pool pickles on a thread, which would race with this chunk's reset)
-    blocks = pickle.dumps((task, pilot))
-    with ProcessPoolExecutor(chunks - 1, mp_context=multiprocessing.get_context("fork")) as pool:
-        others = pool.map(_pickled_chunk_scores, [blocks] * (chunks - 1), sizes[1:], seeds[1:],
-                          [duration_s] * (chunks - 1))
-        parts = [_chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, parallel=True)] + list(others)
+    with progress.bar(n_replicas * duration_s, desc, unit="replica-s") as line:
+        if chunks == 1:
+            scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s, 1,
+                                   progress.run_ticks(line, task.dt_s * n_replicas))
+            return scores, time.perf_counter() - t0
+        sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
+        seeds = np.random.SeedSequence(seed).spawn(chunks)
+        # the other chunks in worker processes, the first one here meanwhile; the blocks are pickled
+        # before the first chunk starts (pickling on a thread would race with this chunk's reset)
+        blocks = pickle.dumps((task, pilot))
+        done = multiprocessing.get_context("fork").Value("d", 0.0)
+        _share_progress(done)
+
+        def show() -> None:
+            line.update(done.value - line.n)
+
+        pool = multiprocessing.get_context("fork").Pool(chunks - 1, initializer=_init_worker, initargs=(done,))
+        try:
+            others = pool.starmap_async(_pickled_chunk_scores,
+                                        [(blocks, n, s, duration_s, chunks) for n, s in zip(sizes[1:], seeds[1:])])
+            first = _chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, chunks,
+                                  _counter(sizes[0], task.dt_s, show))
+            while not others.ready():
+                others.wait(0.5)
+                show()
+            parts = [first] + others.get()
+        finally:
+            pool.terminate()  # an interrupted or failed batch leaves no worker running
+            pool.join()
     scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return scores, time.perf_counter() - t0

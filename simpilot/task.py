@@ -8,17 +8,18 @@ in simpilot reads a task file.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
 from .blocks import Disturbance, Pilot, Vehicle
-from .config import Section, read_toml
+from .config import Section, did_you_mean, label, read_toml
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .disturbances import ShapingFilter, SinesDesign, design_sines, make_disturbance
 from .errors import ConfigError
 from .linear.model_file import ModelFile, load_model_file
-from .pilots import make_pilot
+from .pilots import PILOTS, make_pilot
 from .pilots.context import PilotContext
 from .plant import DesignPlant
 from .signals import Derived, Signal, SignalMap, refuse_repeats
@@ -62,8 +63,9 @@ class Task:
 
     @cached_property
     def shaping_filter(self) -> ShapingFilter:
+        model = self.filter_file.model  # its errors name the filter file already
         try:
-            return ShapingFilter(self.filter_file.model, self.disturbance.intensity, self.disturbance.output)
+            return ShapingFilter(model, self.disturbance.intensity, self.disturbance.output)
         except ConfigError as exc:
             raise ConfigError(f"{self.disturbance.filter_path}: {exc}") from None
 
@@ -102,11 +104,15 @@ class Task:
 
 
 def load_task(path: str | Path, disturbance_kind: str | None = None) -> Task:
-    """Read a task file and check every name in it; `disturbance_kind` overrides the file's choice."""
+    """Read a task file and check every name in it, refusing keys the task does not know (a pilot's table is
+    checked when that pilot is made); `disturbance_kind` overrides the file's choice."""
     root, text = read_toml(path)
+    root.accept("reference")  # printed rows of the composed plant, read by tests/test_f14_model.py only
     t = root.section("task")
+    t.accept("source")  # documentation
     dsec = root.section("disturbance")
     kind = disturbance_kind or dsec.choice("kind", DISTURBANCE_KINDS)
+    dsec.accept("kind")  # the file's choice, also when overridden
     if kind not in DISTURBANCE_KINDS:
         raise ConfigError(f"unknown disturbance kind {kind!r}; known: {', '.join(DISTURBANCE_KINDS)}")
     dist = DisturbanceSpec(
@@ -131,8 +137,10 @@ def load_task(path: str | Path, disturbance_kind: str | None = None) -> Task:
         displays=tuple(root.section("displays").strings("names")),
         controls=tuple(root.section("controls").strings("names")),
         scores=tuple(root.section("scores").strings("signals")),
-        pilots=root.section("pilots", default_empty=True),
+        pilots=_pilots(root),
     )
+    root.refuse_unknown()
+    _check_ranges(task, t.where, dsec.where)
     signals = task.signals
     for what, names, where in (("display", task.displays, "displays"), ("scored signal", task.scores, "scores")):
         try:
@@ -152,11 +160,56 @@ def load_task(path: str | Path, disturbance_kind: str | None = None) -> Task:
     return task
 
 
+#: the shortest tick and the longest sines' period a task may ask for (beyond them the arithmetic of
+#: the exact discretisation and of the harmonics' numbers overflows)
+MIN_DT_S, MAX_PERIOD_S = 1e-6, 1e6
+#: a sum of sines reproduces at least this fraction of the filter's variance
+MIN_BAND_POWER_FRACTION = 0.5
+#: the largest white-noise intensity (rms 10^6 times the unit-intensity filter's; beyond it the
+#: spectra's products overflow)
+MAX_INTENSITY = 1e12
+
+
+def _check_ranges(task: Task, where: str, disturbance_where: str) -> None:
+    """A tick of at least `MIN_DT_S`, a scoring window of at least one tick, and sines that are distinct
+    harmonics below the Nyquist frequency, over a period of at most `MAX_PERIOD_S`, carrying at least
+    `MIN_BAND_POWER_FRACTION` of the variance, of noise no stronger than `MAX_INTENSITY`."""
+    if task.dt_s < MIN_DT_S:
+        raise ConfigError(f"{where}: 'dt_s' = {task.dt_s} is below the shortest tick, {MIN_DT_S} s")
+    if task.measurement_s < task.dt_s:
+        raise ConfigError(f"{where}: 'measurement_s' = {task.measurement_s} is shorter than one tick "
+                          f"(dt_s = {task.dt_s})")
+    d = task.disturbance
+    if not MIN_BAND_POWER_FRACTION <= d.band_power_fraction < 1:
+        raise ConfigError(f"{disturbance_where}: 'band_power_fraction' = {d.band_power_fraction} must be in "
+                          f"[{MIN_BAND_POWER_FRACTION}, 1)")
+    if d.intensity > MAX_INTENSITY:
+        raise ConfigError(f"{disturbance_where}: 'intensity' = {d.intensity} is above {MAX_INTENSITY:g}")
+    if d.period_s > MAX_PERIOD_S:
+        raise ConfigError(f"{disturbance_where}: 'period_s' = {d.period_s} is longer than {MAX_PERIOD_S:g} s")
+    if d.n_sines >= d.period_s / (2 * task.dt_s):
+        raise ConfigError(f"{disturbance_where}: n_sines = {d.n_sines} harmonics of 2 pi / period_s do not all lie "
+                          f"below the Nyquist frequency pi / dt_s (at most {math.ceil(d.period_s / (2 * task.dt_s)) - 1})")
+
+
+def _pilots(root: Section) -> Section:
+    """``[pilots]``: every table names a pilot kind; each is read and checked when its pilot is made."""
+    pilots = root.section("pilots", default_empty=True)
+    for name in pilots.data:
+        if name not in PILOTS:
+            raise ConfigError(f"{pilots.where}: unknown pilot [pilots.{label(name)}]{did_you_mean(name, PILOTS)} "
+                              f"(known: {', '.join(PILOTS)})")
+    pilots.accept(*PILOTS)
+    return pilots
+
+
 def _derived(sec: Section) -> Derived:
-    """A ``[[signals]]`` table: name, unit, description and either ``sum = {signal = coefficient}``
-    or ``root_sum_square = [signals]``."""
-    signal = Signal(sec.string("name"), sec.string("unit"), sec.string("description", ""))
+    """A ``[[signals]]`` table: name, unit, description (and a documenting ``source``) and either
+    ``sum = {signal = coefficient}`` or ``root_sum_square = [signals]``."""
+    signal = Signal(sec.name("name"), sec.string("unit"), sec.string("description", ""))
+    sec.accept("source")
     if sec.has("sum") == sec.has("root_sum_square"):
+        sec.refuse_unknown()  # a misspelt 'sum' is named as such
         raise ConfigError(f"{sec.where}: give either 'sum' or 'root_sum_square'")
     if sec.has("sum"):
         terms = tuple(sec.section("sum").numbers_except(()).items())

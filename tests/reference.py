@@ -50,6 +50,9 @@ PRINTS = {
     "montecarlo_small_chunks": ["montecarlo", SMALL, "--pilot", "ocm", "--replicas", "6", "--chunks", "2",
                                 "--run-in", "6", "--window", "4", "--disturbance", "sum_of_sines"],
 }
+#: exit codes other than 0: the structural pilot's real switch errs above its averaged prediction on
+#: the control (its "NO" is in the recorded print), so that Monte Carlo exits 1
+EXIT = {"montecarlo_small": 1}
 #: numbers with a decimal point or exponent (the printed values), not bare integers like "95%"
 NUMBER = re.compile(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?|[-+]?\d+e[-+]?\d+")
 #: printed lines whose numbers are timings
@@ -99,7 +102,7 @@ def write() -> None:
             print(name, file=sys.stderr)
     for name, args in PRINTS.items():
         code, text = capture(args)
-        assert code == 0, text
+        assert code == EXIT.get(name, 0), text
         (STORE / f"{name}.json").write_text(json.dumps({"printed": printed_numbers(text)}, indent=1) + "\n")
         print(name, file=sys.stderr)
 

@@ -109,7 +109,8 @@ def test_bad_files(capsys, tmp_path, source, old, new, command, expected):
 
 
 def test_bad_run_arguments(capsys):
-    assert one_line_error(capsys, "run", TASK, "--replicas", 0) == "simpilot: error: --replicas must be >= 1, got 0"
+    assert one_line_error(capsys, "run", TASK, "--replicas", 0) == (
+        "simpilot: error: run: argument --replicas: must be >= 1, got 0 (see simpilot run --help)")
     assert one_line_error(capsys, "run", TASK, "--duration", 5) == (
         "simpilot: error: duration 5 s must exceed the task's run-in of 20 s (scores are taken after it)")
     assert one_line_error(capsys, "predict", TASK, "--pilot", "crossover", "--variant", "motion") == (
@@ -149,11 +150,56 @@ def test_ctrl_c_ends_a_parallel_monte_carlo_as_interrupted():
     t0 = time.time()
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert err.strip() == "simpilot: interrupted" and time.time() - t0 < 10
+    assert err.strip() == "simpilot: interrupted (SIGINT)" and time.time() - t0 < 10
 
 
 @pytest.mark.parametrize("args", [["run"], ["nonsense"]])
-def test_usage_errors_exit_2(args):
-    with pytest.raises(SystemExit) as exc:
-        main(args)
-    assert exc.value.code == 2
+def test_usage_errors_exit_2(capsys, args):
+    assert "(see simpilot" in one_line_error(capsys, *args)
+
+
+@pytest.mark.parametrize("args,expected", [
+    (["run", TASK, "--seed", "-1"], "run: argument --seed: must be in 0..340282366920938463463374607431768211455, got -1"),
+    (["run", TASK, "--replicas", "1e7"], "run: argument --replicas: not an integer: '1e7'"),
+    (["run", TASK, "--duration", "nan"], "run: argument --duration: must be a finite number > 0, got nan"),
+    (["run", TASK, "--duration", "-3"], "run: argument --duration: must be a finite number > 0, got -3"),
+    (["run", TASK, "--log", ""], "run: argument --log: an empty path"),
+    (["run", TASK, "--log-every", "0"], "run: argument --log-every: must be >= 1, got 0"),
+    (["run", TASK, "--log-replicas", "3:1"], "run: argument --log-replicas: not a replica span with 0 <= A < B: '3:1'"),
+    (["run", TASK, "--log-replicas", "5", "--replicas", "2"],
+     "run: --log-replicas starts at replica 5, beyond the 2 run"),
+    (["run", TASK, "--no-log", "--log", "x.mcap", "--log-every", "2"], "run: --no-log conflicts with --log, --log-every"),
+    (["montecarlo", SMALL, "--chunks", "0"], "montecarlo: argument --chunks: must be in 1..1024, got 0"),
+    (["montecarlo", SMALL, "--run-in", "-5"], "montecarlo: argument --run-in: must be a finite number >= 0, got -5"),
+    (["montecarlo", SMALL, "--tolerance", "-1"], "montecarlo: argument --tolerance: must be a finite number >= 0"),
+    (["montecarlo", SMALL, "--window", "0"], "montecarlo: argument --window: must be a finite number > 0, got 0"),
+    (["montecarlo", SMALL, "--replicas", "1"], "montecarlo: argument --replicas: must be >= 2, got 1"),
+    (["run", TASK, "--pilot", "ocn"], "run: argument --pilot: invalid choice: 'ocn'"),
+    (["recover", "nope.mcap.partial"], "nope.mcap.partial: no such log"),
+])
+def test_every_option_is_checked_when_parsed(capsys, args, expected):
+    assert expected in one_line_error(capsys, *args)
+
+
+def test_a_monte_carlo_that_disagrees_exits_1(capsys):
+    """Scored from t = 0 the loop has not settled: the replicas are far from the stationary prediction."""
+    code, out, _ = run_cli(capsys, "montecarlo", SMALL, "--pilot", "crossover", "--run-in", 0, "--window", 1,
+                           "--replicas", 100, "--chunks", 1, "--tolerance", 0)
+    assert code == 1 and "disagrees with its prediction: crossover error_deg, crossover u" in out
+    code, out, _ = run_cli(capsys, "montecarlo", SMALL, "--pilot", "crossover", "--replicas", 40, "--chunks", 1)
+    assert code == 0 and "disagrees" not in out
+
+
+def test_a_closed_output_pipe_ends_quietly():
+    """The reader (`true`) is gone before simpilot prints: exit 141, nothing on stderr."""
+    proc = subprocess.run(f"{sys.executable} -m simpilot.cli info {TASK} | true; echo ${{PIPESTATUS[0]}}",
+                          shell=True, cwd=ROOT, capture_output=True, text=True, timeout=60, executable="/bin/bash")
+    assert proc.stdout.strip() == "141" and proc.stderr == ""
+
+
+def test_commands_work_from_any_folder(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(capsys, "info", "tasks/f14_tracking.toml")
+    assert code == 0, err
+    code, out, err = run_cli(capsys, "run", "f14_tracking", "--duration", 21, "--no-log", "--pilot", "none")
+    assert code == 0 and "F-14" in out, err

@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from tests.reference import PRINTS, RUNS, STORE, capture, printed_numbers, run_case
+from tests.reference import EXIT, PRINTS, RUNS, STORE, capture, printed_numbers, run_case
 
 
 def same_numbers(got: dict[str, list[str]], ref: dict[str, list[str]]) -> None:
@@ -52,5 +52,5 @@ def test_run_is_unchanged(name, tmp_path):
 @pytest.mark.parametrize("name", PRINTS)
 def test_printed_predictions_are_unchanged(name):
     code, text = capture(PRINTS[name])
-    assert code == 0, text
+    assert code == EXIT.get(name, 0), text
     same_numbers(printed_numbers(text), json.loads((STORE / f"{name}.json").read_text())["printed"])

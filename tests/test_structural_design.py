@@ -215,7 +215,7 @@ def test_cli_predict_montecarlo_side_by_side_and_log_metadata(capsys, tmp_path):
     out = capsys.readouterr().out
     assert "Table row 'K/s' (k = 1)" in out and "sigma error_deg" in out
     assert main(["montecarlo", str(SMALL), "--pilot", "ocm", "--pilot", "structural", "--replicas", "8",
-                 "--chunks", "1", "--run-in", "10", "--window", "10"]) == 0
+                 "--chunks", "1", "--run-in", "10", "--window", "10"]) == 1  # the switch's u: NO (reference.EXIT)
     out = capsys.readouterr().out
     assert "pilot structural" in out and "side by side" in out
     table = out.split("side by side")[1].splitlines()

@@ -8,12 +8,13 @@ import time
 from pathlib import Path
 
 from ..comparisons import run_comparison
+from ..data import resolve
 
 
 def main(args: argparse.Namespace) -> int:
     out = args.out or Path("logs") / "compare" / args.name
     t0 = time.perf_counter()
-    written = run_comparison(args.name, out, args.task, progress=sys.stderr.isatty())
+    written = run_comparison(args.name, out, args.task and resolve(args.task), progress=sys.stderr.isatty())
     print(f"{args.name}: {len(written)} files in {out} ({time.perf_counter() - t0:.1f} s)")
     for path in written:
         print(f"  {path}")

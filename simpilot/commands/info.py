@@ -11,6 +11,7 @@ from ..disturbances.sines import crest_factor
 from ..errors import SimpilotError
 from ..linear.model_file import ModelFile, load_model_file, match_eigenvalues
 from ..pilots import PILOTS
+from ..data import resolve
 from ..task import Task, load_task
 
 
@@ -66,11 +67,12 @@ def print_task(task: Task) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    root, _ = read_toml(args.file)
+    path = resolve(args.file)
+    root, _ = read_toml(path)
     if root.has("task"):
-        print_task(load_task(args.file))
+        print_task(load_task(path))
     elif root.has("model"):
-        print_model(load_model_file(args.file, has_noise=True))
+        print_model(load_model_file(path, has_noise=True))
     else:
-        raise SimpilotError(f"{args.file}: neither a task ([task]) nor a linear-model ([model]) file")
+        raise SimpilotError(f"{path}: neither a task ([task]) nor a linear-model ([model]) file")
     return 0

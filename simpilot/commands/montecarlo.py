@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+from ..data import resolve
 from ..montecarlo import montecarlo
 from ..task import load_task
+
+#: exit code of a Monte Carlo whose replicas disagree with a prediction
+EXIT_DISAGREES = 1
 
 
 def _pct(x: float | None) -> str:
@@ -13,8 +17,9 @@ def _pct(x: float | None) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    task = load_task(args.task, args.disturbance)
+    task = load_task(resolve(args.task), args.disturbance)
     reports = []
+    disagree = []
     print(f"{task.name}")
     print("  MC = sqrt(mean window mean square) [95% CI]; continuous = the pilot model's own prediction; "
           "discrete = exact statistics of the simulated loop with this disturbance")
@@ -34,6 +39,8 @@ def main(args: argparse.Namespace) -> int:
             disc = "" if c.discrete is None else f"{c.discrete:.4g}"
             agree = c.agrees(c.continuous, args.tolerance)
             verdict = "" if agree is None else ("yes" if agree else "NO")
+            if agree is False:
+                disagree.append(f"{rep.pilot} {c.name}")
             print(f"  {c.name:<14} {cont:>10} {disc:>10} {c.mc:>10.4g} {f'[{c.mc_low:.4g}, {c.mc_high:.4g}]':>21} "
                   f"{_pct(c.difference(c.continuous)):>8} {_pct(c.difference(c.discrete)):>8}  {verdict}")
     if len(reports) > 1:
@@ -42,4 +49,7 @@ def main(args: argparse.Namespace) -> int:
         for i, c in enumerate(reports[0].checks):
             cells = [f"{r.checks[i].mc:.4g} [{r.checks[i].mc_low:.4g}, {r.checks[i].mc_high:.4g}]" for r in reports]
             print(f"  {c.name:<14} " + " ".join(f"{x:>28}" for x in cells))
+    if disagree:
+        print(f"\n  disagrees with its prediction: {', '.join(disagree)}")
+        return EXIT_DISAGREES
     return 0

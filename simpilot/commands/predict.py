@@ -8,14 +8,17 @@ import time
 import numpy as np
 
 from ..pilots import PILOTS
+from .. import progress
+from ..data import resolve
 from ..task import load_task
 
 
 def main(args: argparse.Namespace) -> int:
-    task = load_task(args.task, args.disturbance)
+    task = load_task(resolve(args.task), args.disturbance)
     kind = PILOTS[args.pilot]
     t0 = time.perf_counter()
-    pilot = task.make_pilot(args.pilot, args.variant)
+    with progress.stage(f"designing the {args.pilot} pilot"):
+        pilot = task.make_pilot(args.pilot, args.variant)
     designed = time.perf_counter() - t0
     plant = task.plant
     prediction = pilot.predict(plant)

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 from pathlib import Path
 
-from ..errors import SimulationError
-from ..runner import run
+from .. import progress
+from ..data import resolve
+from ..resources import ANNOUNCE_LOG_BYTES, LESS_LOG, size_text
+from ..runner import LogRequest, log_plan, run
 from ..statistics import mean_ci
 from ..task import load_task
 
@@ -16,20 +20,29 @@ def _fmt(x: float) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    task = load_task(args.task, args.disturbance)
-    if args.replicas < 1:
-        raise SimulationError(f"--replicas must be >= 1, got {args.replicas}")
-    log_path = None
+    task = load_task(resolve(args.task), args.disturbance)
+    log = None
     if not args.no_log:
-        log_path = args.log or Path("logs") / f"{args.task.stem}-{args.pilot}-seed{args.seed}.mcap"
-    out = run(task, task.make_pilot(args.pilot), n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,
-              realtime=args.realtime, log_path=log_path)
+        path = args.log or Path("logs") / f"{task.path.stem}-{args.pilot}-seed{args.seed}.mcap"
+        log = LogRequest(path, args.overwrite, args.log_every, args.log_replicas)
+    with progress.stage(f"designing the {args.pilot} pilot"):
+        pilot = task.make_pilot(args.pilot)
+    duration = task.duration_s if args.duration is None else args.duration
+    if log is not None:
+        plan = log_plan(task, args.replicas, duration, log)
+        if plan.bytes >= ANNOUNCE_LOG_BYTES:
+            print(f"simpilot: the log will take up to {size_text(plan.bytes)} ({LESS_LOG} write less)",
+                  file=sys.stderr)
+    with progress.bar(duration, "real time" if args.realtime else "run") as line:
+        out = run(task, pilot, n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,
+                  realtime=args.realtime, log_path=log, progress=progress.run_ticks(line, task.dt_s))
     res = out.result
     print(f"{task.name}")
     print(f"  pilot {args.pilot}, {res.n_replicas} replica(s), {res.time_s:.2f} s at {1 / task.dt_s:g} Hz, "
           f"seed {args.seed}, disturbance {task.disturbance.kind}")
     if res.status == "interrupted":
-        print(f"  interrupted by the user at t = {res.time_s:.2f} s")
+        name = signal.Signals(res.stopped_by or signal.SIGINT).name
+        print(f"  interrupted ({name}) at t = {res.time_s:.2f} s")
     lo, hi = out.window_s
     if out.scores:
         units = task.signals.units
@@ -45,6 +58,5 @@ def main(args: argparse.Namespace) -> int:
     rate = res.n_replicas * res.time_s / out.wall_s if out.wall_s > 0 else float("inf")
     print(f"wall time {out.wall_s:.2f} s ({rate:,.0f} replica-seconds per second)")
     if out.log_path is not None:
-        print(f"log: {out.log_path} ({res.status})")
-    return 130 if res.status == "interrupted" else 0
-
+        print(f"log: {out.log_path} ({res.status}, {size_text(out.log_path.stat().st_size)})")
+    return 0 if res.status == "completed" else 128 + (res.stopped_by or signal.SIGINT)

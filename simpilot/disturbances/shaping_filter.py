@@ -37,6 +37,8 @@ class ShapingFilter:
             raise ConfigError("the shaping filter is not stable")
         self.model.output_index([self.output], "filter output")
         self.stationary_factor()  # a filter its noise does not wholly reach is refused here
+        if not self.variance() > 0:
+            raise ConfigError(f"the filter's output {self.output!r} receives none of its white noise")
 
     @staticmethod
     def _factor(covariance: np.ndarray) -> np.ndarray:

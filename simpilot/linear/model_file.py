@@ -8,7 +8,7 @@ s = K x + Ds u with their effect columns S on the state derivatives. The loader 
     A = A_direct + S K,   B = B_direct + S Ds,
     output row = sum c_x x + sum c_s s + sum c_r x'_r   (x'_r = A_r x + B_r u),
 
-refusing any unknown name, duplicate entry, non-finite value or an output that would
+refusing any unknown name or key, duplicate entry, non-finite value or an output that would
 differentiate a noise-driven state. ``[operating_point]`` gives output values at the point the
 model is taken about (outputs are reported as operating point + perturbation; absent: 0).
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Section, read_toml
+from ..config import Section, check_number, read_toml
 from ..errors import ConfigError
 from ..signals import Signal
 from .statespace import StateSpace
@@ -55,7 +55,7 @@ class ModelFile:
 def _signals(root: Section, key: str) -> tuple[Signal, ...]:
     out = []
     for sec in root.sections(key):
-        out.append(Signal(sec.string("name"), sec.string("unit"), sec.string("description", "")))
+        out.append(Signal(sec.name("name"), sec.string("unit"), sec.string("description", "")))
     return tuple(out)
 
 
@@ -84,7 +84,7 @@ class _Rows:
         self.seen: dict[tuple[int, int], str] = {}
 
     def add(self, sec: Section, row_key: str) -> None:
-        row = sec.string(row_key)
+        row = sec.name(row_key)
         if row not in self.rows:
             raise ConfigError(
                 f"{sec.where}: unknown {self.label} row '{row}'; known states: {', '.join(self.rows)}"
@@ -93,7 +93,7 @@ class _Rows:
         for col, value in sec.numbers_except((row_key, "source")).items():
             if col not in self.cols:
                 raise ConfigError(
-                    f"{sec.where}: unknown {self.col_kind} '{col}' in {self.label} row '{row}'; "
+                    f"{sec.where}: unknown {self.col_kind} {col!r} in {self.label} row '{row}'; "
                     f"known: {', '.join(self.cols)}"
                 )
             j = self.cols[col]
@@ -105,15 +105,23 @@ class _Rows:
             self.M[i, j] = value
 
 
+@np.errstate(over="ignore", invalid="ignore")  # an entry composed to inf or nan is refused by StateSpace, named
 def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: bool = False) -> ModelFile:
     """Read and compose a linear-model file; every inconsistency is a ConfigError naming the entry.
     A vehicle has controls and exogenous inputs but no white noise; a disturbance filter has noise only."""
     root, _ = read_toml(path)
     meta = root.section("model")
+    meta.accept("trim")  # documentation: the flight condition
     states = _signals(root, "states")
     exogenous = _signals(root, "exogenous")
     inputs = _signals(root, "inputs") + exogenous
     noises = _signals(root, "noises")
+    matrices = {m: root.sections(m) for m in ("A", "B", "E")}
+    surf_secs, effect_secs = root.sections("surfaces"), root.sections("surface_effects")
+    output_secs = root.sections("outputs")
+    point = root.section("operating_point", default_empty=True)
+    ref = root.section("reference", default_empty=True)
+    root.refuse_unknown(children=False)  # the file's tables, before their contents are used
     if not states:
         raise ConfigError(f"{root.where}: no [[states]]")
     if not has_controls and inputs:
@@ -131,30 +139,27 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
     A = _Rows("A", sx, sx, "state")
     B = _Rows("B", sx, su, "input")
     E = _Rows("E", sx, sw, "noise")
-    for sec in root.sections("A"):
-        A.add(sec, "row")
-    for sec in root.sections("B"):
-        B.add(sec, "row")
-    for sec in root.sections("E"):
-        E.add(sec, "row")
+    for rows, m in ((A, "A"), (B, "B"), (E, "E")):
+        for sec in matrices[m]:
+            rows.add(sec, "row")
 
     # control surfaces: s = K x + Ds u, with effect columns S on x'
-    surf_secs = root.sections("surfaces")
-    ss = {sec.string("name"): i for i, sec in enumerate(surf_secs)}
+    ss = {sec.name("name"): i for i, sec in enumerate(surf_secs)}
     if len(ss) != len(surf_secs):
         raise ConfigError(f"{root.where}: duplicate surface names")
     K = np.zeros((len(ss), len(sx)))
     Ds = np.zeros((len(ss), len(su)))
     for i, sec in enumerate(surf_secs):
         sec.string("unit")
+        sec.accept("source")
         for j, v in _coefficients(sec, "states", sx, "state").items():
             K[i, j] = v
         for j, v in _coefficients(sec, "inputs", su, "input").items():
             Ds[i, j] = v
     S = _Rows("surface effect", sx, ss, "surface")
-    for sec in root.sections("surface_effects"):
+    for sec in effect_secs:
         # a surface_effects table is one surface column: entry key = state row
-        surface = sec.string("surface")
+        surface = sec.name("surface")
         if surface not in ss:
             raise ConfigError(
                 f"{sec.where}: unknown surface '{surface}'; known: {', '.join(ss) or 'none'}"
@@ -162,18 +167,19 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
         for row, value in sec.numbers_except(("surface", "source")).items():
             if row not in sx:
                 raise ConfigError(
-                    f"{sec.where}: unknown state row '{row}' for surface '{surface}'; known: {', '.join(sx)}"
+                    f"{sec.where}: unknown state row {row!r} for surface '{surface}'; known: {', '.join(sx)}"
                 )
             key = (sx[row], ss[surface])
             if key in S.seen:
-                raise ConfigError(f"{sec.where}: effect of '{surface}' on '{row}' given twice")
+                raise ConfigError(f"{sec.where}: effect of '{surface}' on {row!r} given twice")
             S.seen[key] = sec.where
             S.M[key] = value
     A_full = A.M + S.M @ K
     B_full = B.M + S.M @ Ds
 
     outputs, C_rows, D_rows = [], [], []
-    for sec in root.sections("outputs"):
+    for sec in output_secs:
+        sec.accept("source")
         c = np.zeros(len(sx))
         d = np.zeros(len(su))
         for j, v in _coefficients(sec, "states", sx, "state").items():
@@ -189,7 +195,7 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
                 )
             c += v * A_full[j]
             d += v * B_full[j]
-        outputs.append(Signal(sec.string("name"), sec.string("unit"), sec.string("description", "")))
+        outputs.append(Signal(sec.name("name"), sec.string("unit"), sec.string("description", "")))
         C_rows.append(c)
         D_rows.append(d)
     C = np.array(C_rows).reshape(len(outputs), len(sx))
@@ -198,16 +204,16 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
         model = StateSpace(A_full, B_full, C, D, E.M, states, inputs, tuple(outputs), noises)
     except ConfigError as exc:
         raise ConfigError(f"{root.where}: {exc}") from None
-    trim = root.section("operating_point", default_empty=True).section("outputs", default_empty=True)
+    trim = point.section("outputs", default_empty=True)
     operating_point = _coefficients_by_name(trim, [o.name for o in outputs], "output")
 
-    ref = root.section("reference", default_empty=True)
     eig = None
-    if ref.has("eigenvalues"):
-        try:
-            eig = np.array([complex(float(re), float(im)) for re, im in ref.data["eigenvalues"]])
-        except (TypeError, ValueError):
-            raise ConfigError(f"{ref.where}: 'eigenvalues' must be a list of [real, imag] pairs") from None
+    pairs = ref.get("eigenvalues")
+    if pairs is not None:
+        if not (isinstance(pairs, list) and all(isinstance(p, list) and len(p) == 2 for p in pairs)):
+            raise ConfigError(f"{ref.where}: 'eigenvalues' must be a list of [real, imag] pairs")
+        eig = np.array([complex(*(check_number(v, f"{ref.where}: eigenvalue {i + 1}") for v in p))
+                        for i, p in enumerate(pairs)], dtype=complex)
     ref_B = [
         ReferenceRow(sec.string("row"), sec.string("source", ""), {},
                      {k: v for k, v in sec.numbers_except(("row", "source")).items()})
@@ -218,7 +224,7 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
         st = sec.section("states", default_empty=True).numbers_except(())
         ip = sec.section("inputs", default_empty=True).numbers_except(())
         ref_out.append(ReferenceRow(sec.string("name"), sec.string("source", ""), st, ip))
-    return ModelFile(
+    result = ModelFile(
         name=meta.string("name"),
         source=meta.string("source", ""),
         path=Path(path),
@@ -230,6 +236,8 @@ def load_model_file(path: str | Path, *, has_controls: bool = True, has_noise: b
         reference_B=ref_B,
         reference_outputs=ref_out,
     )
+    root.refuse_unknown()
+    return result
 
 
 def match_eigenvalues(computed: np.ndarray, printed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -53,11 +53,14 @@ PILOTS = {
 
 def make_pilot(name: str, pilots: Section, context: PilotContext, plant: DesignPlant, dt: float,
                variant: str | None = None) -> Pilot:
-    """The pilot called `name`, its parameters read from `pilots` (a task's ``[pilots]``), designed on `plant`."""
+    """The pilot called `name`, its parameters read from `pilots` (a task's ``[pilots]``; a key its reading does not
+    know is an error), designed on `plant`."""
     if name not in PILOTS:
         raise ConfigError(f"unknown pilot {name!r}; known: {', '.join(PILOTS)}")
     kind = PILOTS[name]
     if kind.has_section and not pilots.has(name):
         raise ConfigError(f"{pilots.where}: no [pilots.{name}] table: the task does not define the {name} pilot")
     section = pilots.section(name, default_empty=True)
-    return kind.design(plant, kind.read(section, context, variant), dt)
+    parameters = kind.read(section, context, variant)
+    section.refuse_unknown()
+    return kind.design(plant, parameters, dt)

@@ -28,7 +28,7 @@ def read_axes(sec: Section, context: PilotContext, pilot: str) -> list[tuple[Sec
             raise ConfigError(f"{a.where}: control {control!r} is not one of the task's controls")
         axes.append((a, display, control))
     if not axes:
-        raise ConfigError(f"{sec.where}: no [[pilots.{pilot}.axes]]")
+        raise ConfigError(f"{sec.where}: no [[pilots.{pilot}.axes]]{sec.misspelling('axes')}")
     if len({c for _, _, c in axes}) != len(axes):
         raise ConfigError(f"{sec.where}: two axes drive the same control")
     return axes

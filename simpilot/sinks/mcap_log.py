@@ -6,32 +6,36 @@ then every signal of the task as a repeated double with one value per replica (f
 ...). One message per tick whatever the number of replicas keeps logging cheap for batches.
 Real-time runs add ``/simpilot/timing`` (lateness of each tick). A metadata record
 ``simpilot.run`` holds the task, vehicle and disturbance-filter files, seed, dt, versions, signal
-units, every block's parameters (what it derived or drew, e.g. the sines' phases) and the run status.
+units, every block's parameters (what it derived or drew, e.g. the sines' phases) and the run status:
+written at the start (status "running") and again, complete, at the end; the last one holds.
 
 The writer encodes blocks of messages at once with numpy: every field is always present
 and fixed-size for a given replica count (packed repeated fields), which is valid protobuf
 wire format. The reader decodes with the same layout after checking every tag and length
 byte, and falls back to the protobuf decoder for any other layout. A log is written to
-``PATH.partial`` and renamed only once finalised; a failed run removes it.
+``PATH.partial`` (`log_target`) and renamed only once finalised; a failed run removes it. The reader
+reads record by record with CRC checks, so a killed run's ``.partial`` gives every complete chunk.
 """
 
 from __future__ import annotations
 
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-from mcap.reader import make_reader
+from mcap.records import Channel, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.well_known import MessageEncoding
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import register_schema
 
 from ..blocks import Stream
-from ..errors import ConfigError, SimpilotError
+from ..errors import ConfigError, SimpilotError, SimulationError
+from .log_target import MCAP_MAGIC, PARTIAL_SUFFIX, LogTarget, is_locked, place
 
 _FD = descriptor_pb2.FieldDescriptorProto
 _CODE = {_FD.TYPE_DOUBLE: (1, "<f8", 8), _FD.TYPE_FIXED32: (5, "<u4", 4)}
@@ -102,47 +106,100 @@ def _encode(fields: list[Field], count: int, columns: dict[str, np.ndarray]) -> 
     return rec.tobytes(), dtype.itemsize, n
 
 
+#: bytes an MCAP message adds to its payload: its record (opcode, length, channel, sequence, two
+#: times) and its entry in the chunk's message index
+MESSAGE_OVERHEAD_BYTES = 31 + 16
+MIN_CHUNK_BYTES, MAX_CHUNK_BYTES = 64 * 1024, 8 * 1024 * 1024
+
+
+def _signal_fields(names: tuple[str, ...]) -> list[Field]:
+    return [("time_s", _FD.TYPE_DOUBLE, False), ("replica", _FD.TYPE_FIXED32, True)] + [
+        (name, _FD.TYPE_DOUBLE, True) for name in names]
+
+
+def message_bytes(n_signals: int, n_replicas: int) -> int:
+    """Bytes one tick of the signals topic takes in the file, before compression."""
+    payload = _layout(_signal_fields(tuple(f"s{i}" for i in range(n_signals))), n_replicas)[0].itemsize
+    return payload + MESSAGE_OVERHEAD_BYTES
+
+
 class McapLog:
-    """Loop sink writing every signal of every replica at every tick to PATH.partial; `finish` moves
-    the finalised log into place, `abort` (or `close` before `finish`) removes it."""
+    """Loop sink writing every signal of the logged replicas (`replicas`, default all) at every
+    `every`-th tick. The name is reserved when the sink is made (`LogTarget`: checked, locked, the next
+    free name unless `overwrite`); `start` writes the run's metadata (`metadata()`, status "running")
+    so that a killed run's log can be recovered; `finish` writes the final status and moves the
+    finalised log into place; `abort` (or `close` before `finish`) removes it."""
 
     signals = None
 
-    def __init__(self, path: str | Path, block_ticks: int = 100):
-        self.path = Path(path)
-        self.partial = self.path.with_name(self.path.name + ".partial")
+    def __init__(self, path: str | Path, *, overwrite: bool = False, inputs: tuple[Path, ...] = (),
+                 metadata: Callable[[], dict[str, str]] | None = None, every: int = 1,
+                 replicas: slice | None = None, block_ticks: int = 100):
+        self._target = LogTarget.reserve(path, overwrite=overwrite, inputs=inputs)
+        self.path, self.partial = self._target.path, self._target.partial
+        self._metadata = metadata or dict
+        self.every, self.replicas = every, replicas
         self._block_ticks = block_ticks
-        self._file = None
+        self._writer = None
+        self._finished = False
+        self._start_metadata: dict[str, str] = {}
 
     def start(self, stream: Stream) -> None:
         self.dt_s = stream.dt_s
-        self.n_replicas = stream.n_replicas
-        self._fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False), ("replica", _FD.TYPE_FIXED32, True)]
-        self._fields += [(name, _FD.TYPE_DOUBLE, True) for name in stream.names]
-        cls = _message_class("Signals", self._fields)
+        rows = np.arange(stream.n_replicas)[self.replicas or slice(None)]
+        if rows.size == 0:
+            raise SimulationError(f"--log-replicas {_span(self.replicas)} selects none of the run's "
+                                  f"{stream.n_replicas} replica(s)")
+        self._rows = None if rows.size == stream.n_replicas else rows
+        self.n_logged = rows.size
+        self._fields = _signal_fields(stream.names)
+        self._replica_ids = rows.astype(np.uint32)
         self.signal_names = stream.names
         self._pending: list[tuple[int, np.ndarray]] = []
         self.n_ticks = 0
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.partial, "wb")
-        self._writer = Writer(self._file, compression=CompressionType.LZ4)
+        chunk = min(MAX_CHUNK_BYTES, max(MIN_CHUNK_BYTES, self._block_ticks * message_bytes(len(stream.names), rows.size)))
+        self._writer = Writer(self._target.file, chunk_size=chunk, compression=CompressionType.LZ4)
         self._writer.start(profile="", library="simpilot")
         self._channel = self._writer.register_channel(
             topic=SIGNALS_TOPIC, message_encoding=MessageEncoding.Protobuf,
-            schema_id=register_schema(self._writer, cls),
-            metadata={"values_per_field": str(self.n_replicas), "repeated_fields": "one value per replica"},
+            schema_id=register_schema(self._writer, _message_class("Signals", self._fields)),
+            metadata={"values_per_field": str(rows.size), "repeated_fields": "one value per logged replica"},
         )
+        self._start_metadata = dict(self._metadata())
+        self._start_metadata.update(log_every_ticks=str(self.every), logged_replicas=_span(self.replicas),
+                                    status="running")
+        self._writer.add_metadata(METADATA_NAME, self._start_metadata)
+        self._sync(0)
 
     def record(self, k: int, signals: np.ndarray) -> None:
-        self._pending.append((k, signals.T.copy()))  # (signals, replicas): a field's values in a row
+        if k % self.every:
+            return
+        rows = signals if self._rows is None else signals[self._rows]
+        self._pending.append((k, rows.T.copy()))  # (signals, replicas): a field's values in a row
         if len(self._pending) >= self._block_ticks:
             self._flush()
+            self._sync(k)
+
+    def _sync(self, k: int) -> None:
+        """Hand what is written to the OS, so that a killed run loses at most its open chunk."""
+        try:
+            self._target.file.flush()
+        except OSError as exc:
+            raise self._write_error(exc, k) from None
+
+    def _write_error(self, exc: OSError, k: int) -> SimulationError:
+        return SimulationError(
+            f"{self.partial}: {exc.strerror or exc} at t = {k * self.dt_s:.2f} s; the run was stopped and its "
+            "log removed (free space, or log less: --log-every N, --log-replicas A:B, --no-log)")
 
     def _write(self, channel: int, ticks: np.ndarray, data: bytes, size: int) -> None:
-        for i, k in enumerate(ticks.tolist()):
-            t_ns = int(round(k * self.dt_s * 1e9))
-            self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns,
-                                     data=data[i * size:(i + 1) * size])
+        try:
+            for i, k in enumerate(ticks.tolist()):
+                t_ns = int(round(k * self.dt_s * 1e9))
+                self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns,
+                                         data=data[i * size:(i + 1) * size])
+        except OSError as exc:
+            raise self._write_error(exc, int(ticks[-1])) from None
 
     def _flush(self) -> None:
         if not self._pending:
@@ -150,57 +207,61 @@ class McapLog:
         ticks = np.array([k for k, _ in self._pending])
         values = np.stack([s for _, s in self._pending])  # (ticks, signals, replicas)
         columns = {"time_s": ticks * self.dt_s,
-                   "replica": np.broadcast_to(np.arange(self.n_replicas, dtype=np.uint32), (len(ticks), self.n_replicas))}
+                   "replica": np.broadcast_to(self._replica_ids, (len(ticks), self.n_logged))}
         columns.update({name: values[:, j] for j, name in enumerate(self.signal_names)})
-        data, size, _ = _encode(self._fields, self.n_replicas, columns)
+        data, size, _ = _encode(self._fields, self.n_logged, columns)
         self._write(self._channel, ticks, data, size)
         self.n_ticks += len(ticks)
         self._pending.clear()
 
-    def finish(self, status: str, metadata: dict[str, str],
+    def finish(self, status: str, metadata: dict[str, str] | None = None,
                lateness_s: np.ndarray | None = None) -> Path:
-        """Flush, write timing and metadata, finalise the MCAP and move it into place."""
+        """Flush, write timing and the final metadata (the start's, `metadata`, status, n_ticks),
+        finalise the MCAP and move it into place; returns its path."""
+        last = self._pending[-1][0] if self._pending else 0
         self._flush()
-        if lateness_s is not None and lateness_s.size:
-            fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False), ("lateness_s", _FD.TYPE_DOUBLE, False)]
-            channel = self._writer.register_channel(
-                topic=TIMING_TOPIC, message_encoding=MessageEncoding.Protobuf,
-                schema_id=register_schema(self._writer, _message_class("Timing", fields)),
-            )
-            ticks = np.arange(lateness_s.size)
-            data, size, _ = _encode(fields, 1, {"time_s": ticks * self.dt_s, "lateness_s": lateness_s})
-            self._write(channel, ticks, data, size)
-        meta = dict(metadata)
-        meta["status"] = status
-        meta["n_ticks"] = str(self.n_ticks)
-        self._writer.add_metadata(METADATA_NAME, meta)
-        self._writer.finish()
-        self._file.close()
-        self._file = None
-        os.replace(self.partial, self.path)
+        try:
+            if lateness_s is not None and lateness_s.size:
+                fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False), ("lateness_s", _FD.TYPE_DOUBLE, False)]
+                channel = self._writer.register_channel(
+                    topic=TIMING_TOPIC, message_encoding=MessageEncoding.Protobuf,
+                    schema_id=register_schema(self._writer, _message_class("Timing", fields)),
+                )
+                ticks = np.arange(lateness_s.size)
+                data, size, _ = _encode(fields, 1, {"time_s": ticks * self.dt_s, "lateness_s": lateness_s})
+                self._write(channel, ticks, data, size)
+            meta = self._start_metadata | dict(metadata or {}) | {"status": status, "n_ticks": str(self.n_ticks)}
+            self._writer.add_metadata(METADATA_NAME, meta)
+            self._writer.finish()
+            self.path = self._target.commit()
+        except OSError as exc:
+            raise self._write_error(exc, last) from None
+        self._finished = True
         return self.path
 
     def abort(self) -> None:
         """Drop the unfinished log: nothing half-written is left looking like a result."""
-        try:
-            if self._file is not None:
-                self._file.close()
-        finally:
-            self._file = None
-            self.partial.unlink(missing_ok=True)
+        self._target.discard()
 
     def close(self) -> None:
-        """Abort a log that was started but not finished; nothing after `finish`."""
-        if self._file is not None:
+        """Abort a log that was not finished; nothing after `finish`."""
+        if not self._finished:
             self.abort()
+
+
+def _span(rows: slice | None) -> str:
+    return "all" if rows is None else f"{rows.start or 0}:{'' if rows.stop is None else rows.stop}"
 
 
 @dataclass(frozen=True)
 class RunLog:
     metadata: dict[str, str]
     time_s: np.ndarray  # (n_ticks,)
-    signals: dict[str, np.ndarray]  # name -> (n_replicas, n_ticks)
+    signals: dict[str, np.ndarray]  # name -> (n_logged_replicas, n_ticks)
     lateness_s: np.ndarray | None
+    replicas: np.ndarray  # the run's replica number of each row
+    #: None for a finalised log; else what was recovered of an unfinished one (a killed run)
+    recovered: str | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self.signals:
@@ -229,32 +290,114 @@ def _decode(schema, count: int, messages: list[bytes]) -> dict[str, np.ndarray]:
             for n, _, r in fields}
 
 
+@dataclass
+class _Records:
+    """What a sequential read of an MCAP found: every record of its complete chunks, in order."""
+
+    schemas: dict[int, Schema]
+    channels: dict[int, Channel]
+    messages: list[Message]
+    metadata: dict[str, str]
+    finished: bool  # the footer was reached
+    cut: str | None  # why the read stopped early
+
+
+def _read_records(path: Path) -> _Records:
+    """Read an MCAP record by record with CRC checks; a truncated or damaged tail (a killed run's
+    open chunk) ends the read, keeping every complete chunk before it."""
+    out = _Records({}, {}, [], {}, False, None)
+    with open(path, "rb") as fh:
+        if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise SimpilotError(f"{path}: not a readable MCAP log (no MCAP magic)")
+        fh.seek(0)
+        try:
+            for record in StreamReader(fh, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    out.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    out.channels[record.id] = record
+                elif isinstance(record, Message):
+                    out.messages.append(record)
+                elif isinstance(record, Metadata) and record.name == METADATA_NAME:
+                    out.metadata = dict(record.metadata)  # the last one holds the final status
+                elif isinstance(record, Footer):
+                    out.finished = True
+        except Exception as exc:  # the mcap library raises several types for a cut or damaged file
+            out.cut = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    return out
+
+
 def read_log(path: str | Path) -> RunLog:
-    """Signals of a simpilot MCAP as numpy arrays by name, shaped (n_replicas, n_ticks)."""
+    """Signals of a simpilot MCAP as numpy arrays by name, shaped (n_logged_replicas, n_ticks). An
+    unfinished log (a ``.partial`` of a killed run, or a cut file) gives every complete chunk, with
+    `recovered` saying so; `recover` makes a finalised log of it."""
     path = Path(path)
     if not path.is_file():
         raise SimpilotError(f"{path}: no such log")
     try:
-        with open(path, "rb") as fh:
-            reader = make_reader(fh)
-            metadata = {}
-            for m in reader.iter_metadata():
-                if m.name == METADATA_NAME:
-                    metadata = dict(m.metadata)
-            by_topic: dict[str, tuple[object, int, list[bytes]]] = {}
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                count = int(channel.metadata.get("values_per_field", "1"))
-                by_topic.setdefault(channel.topic, (schema, count, []))[2].append(message.data)
-    except Exception as exc:  # the mcap library raises several types for damaged files
-        raise SimpilotError(f"{path}: not a readable MCAP log ({type(exc).__name__}: {exc})") from None
-    if not metadata:
-        raise SimpilotError(f"{path}: no '{METADATA_NAME}' metadata: not a simpilot log")
+        rec = _read_records(path)
+    except OSError as exc:
+        raise SimpilotError(f"{path}: {exc.strerror}") from None
+    if not rec.metadata:
+        why = "" if rec.cut is None else f" ({rec.cut})"
+        raise SimpilotError(f"{path}: not a readable MCAP log with '{METADATA_NAME}' metadata{why}")
+    by_topic: dict[str, tuple[Schema, int, list[bytes]]] = {}
+    for m in rec.messages:
+        channel = rec.channels[m.channel_id]
+        count = int(channel.metadata.get("values_per_field", "1"))
+        by_topic.setdefault(channel.topic, (rec.schemas[channel.schema_id], count, []))[2].append(m.data)
     signals: dict[str, np.ndarray] = {}
-    time_s = np.zeros(0)
+    time_s, replicas = np.zeros(0), np.zeros(0, dtype=int)
     if SIGNALS_TOPIC in by_topic:
         columns = _decode(*by_topic[SIGNALS_TOPIC])
         time_s = columns.pop("time_s")
-        columns.pop("replica")
+        replicas = columns.pop("replica")[0].astype(int)
         signals = {name: values.T for name, values in columns.items()}
     lateness = _decode(*by_topic[TIMING_TOPIC])["lateness_s"] if TIMING_TOPIC in by_topic else None
-    return RunLog(metadata, time_s, signals, lateness)
+    recovered = None
+    if not rec.finished or rec.metadata.get("status") == "running":
+        end = f"to t = {time_s[-1]:.2f} s" if time_s.size else "no ticks"
+        recovered = (f"{path}: an unfinished log (its run was killed or is still running): {time_s.size} "
+                     f"complete tick(s) recovered, {end}")
+    return RunLog(rec.metadata, time_s, signals, lateness, replicas, recovered)
+
+
+def recover(partial: str | Path) -> tuple[Path, RunLog]:
+    """Finalise the complete chunks of an unfinished log as ``NAME`` (the next free name if taken),
+    status "recovered", and remove the ``.partial``. Refused while a run is still writing it."""
+    partial = Path(partial)
+    if not partial.is_file():
+        raise SimpilotError(f"{partial}: no such log")
+    if is_locked(partial):
+        raise SimpilotError(f"{partial}: a simpilot run is still writing this log")
+    rec = _read_records(partial)
+    if not rec.metadata:
+        raise SimpilotError(f"{partial}: nothing to recover (no '{METADATA_NAME}' metadata: "
+                            f"the run was killed before its first tick, or this is not a simpilot log)")
+    if rec.finished and rec.metadata.get("status") != "running":
+        raise SimpilotError(f"{partial}: already a finalised log (status {rec.metadata.get('status')})")
+    name = partial.name.removesuffix(PARTIAL_SUFFIX)
+    final = partial.with_name(name if name != partial.name else name + ".mcap")
+    scratch = final.with_name(final.name + ".recovering")
+    try:
+        with open(scratch, "xb") as fh:
+            writer = Writer(fh, compression=CompressionType.LZ4)
+            writer.start(profile="", library="simpilot")
+            schema_ids = {i: writer.register_schema(s.name, s.encoding, s.data) for i, s in rec.schemas.items()}
+            channel_ids = {i: writer.register_channel(c.topic, c.message_encoding, schema_ids[c.schema_id],
+                                                      c.metadata) for i, c in rec.channels.items()}
+            for m in rec.messages:
+                writer.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+            n_ticks = sum(rec.channels[m.channel_id].topic == SIGNALS_TOPIC for m in rec.messages)
+            writer.add_metadata(METADATA_NAME, rec.metadata | {
+                "status": "recovered", "n_ticks": str(n_ticks), "recovered_from": partial.name,
+                "recovered_cut": rec.cut or "none"})
+            writer.finish()
+        path = place(scratch, final, own=partial)
+    except FileExistsError:
+        raise SimpilotError(f"{scratch}: exists (another recover of this log?)") from None
+    except BaseException:
+        scratch.unlink(missing_ok=True)
+        raise
+    partial.unlink()
+    return path, read_log(path)

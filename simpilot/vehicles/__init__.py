@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from difflib import get_close_matches
 from pathlib import Path
 
 from ..blocks import Vehicle
@@ -14,11 +15,14 @@ KINDS = {"model": load_linear_vehicle}  # a linear-model file (`linear.model_fil
 
 
 def load_vehicle(path: str | Path, dt: float) -> Vehicle:
-    """The vehicle block of a vehicle file."""
+    """The vehicle block of a vehicle file (its kind's loader refuses the keys that kind does not know)."""
     root, _ = read_toml(path)
     kinds = [k for k in KINDS if root.has(k)]
     if len(kinds) != 1:
-        raise ConfigError(f"{path}: a vehicle file has exactly one of the tables {', '.join(f'[{k}]' for k in KINDS)}")
+        misspelt = [c for k in KINDS for c in get_close_matches(k, root.data, n=1) if c not in KINDS]
+        hint = f" (is [{misspelt[0]}] a misspelling?)" if misspelt else ""
+        raise ConfigError(f"{path}: a vehicle file has exactly one of the tables "
+                          f"{', '.join(f'[{k}]' for k in KINDS)}{hint}")
     return KINDS[kinds[0]](path, dt)
 
 

@@ -15,18 +15,23 @@ from .rule import DesignRule
 
 
 def read_cases(path: str | Path) -> tuple[list[HessCase], dict]:
-    """Table 1 cases and the experiment settings of a structural-model data file."""
+    """Table 1 cases and the experiment settings of a structural-model data file (a key it does not know is an
+    error)."""
     root, _ = read_toml(path)
-    fixed = root.section("model")
+    fixed, case_secs, experiment = root.section("model"), root.sections("cases"), root.section("experiment")
+    root.refuse_unknown(children=False)
+    fixed.accept("source")  # documentation
     common = dict(
         K1=fixed.number("K1", positive=True), tau_0_s=fixed.number("tau_0_s", nonnegative=True),
         tau_1_s=fixed.number("tau_1_s", nonnegative=True), omega_n_rad_s=fixed.number("omega_n_rad_s", positive=True),
         zeta_n=fixed.number("zeta_n", positive=True), rho=fixed.number("rho", nonnegative=True),
         display_gain=fixed.number("display_gain", positive=True),
     )
+    fixed.refuse_unknown()
+    settings = _experiment(experiment)
     cases = []
-    for c in root.sections("cases"):
-        num, den = c.data.get("num"), c.data.get("den")
+    for c in case_secs:
+        num, den = c.get("num"), c.get("den")
         if not (isinstance(num, list) and isinstance(den, list) and num and den):
             raise ConfigError(f"{c.where}: 'num' and 'den' must be non-empty coefficient lists")
         num = [check_number(v, f"{c.where}: num") for v in num]
@@ -40,16 +45,43 @@ def read_cases(path: str | Path) -> tuple[list[HessCase], dict]:
             k=c.integer("k", minimum=0), K_e=c.number("K_e"), K_edot=c.number("K_edot"), K2=c.number("K2"),
             P1=p1, T1_s=c.number("T1_s", positive=True), **common,
         )
-        gain = c.data.get("gain", 1.0)
-        auto = gain == "auto"
-        element = ControlledElement(c.string("name"), 1.0 if auto else c.number("gain", positive=True),
+        auto = c.get("gain", 1.0) == "auto"
+        element = ControlledElement(c.name("name"), 1.0 if auto else c.number("gain", 1.0, positive=True),
                                     polynomial(num), polynomial(den))
+        c.refuse_unknown()
         if auto:
             element = auto_gain(element, params)
-        cases.append(HessCase(c.string("name"), element, params))
+        cases.append(HessCase(element.name, element, params))
     if not cases:
         raise ConfigError(f"{root.where}: no [[cases]]")
-    return cases, root.section("experiment").data
+    return cases, settings
+
+
+def _experiment(sec: Section) -> dict:
+    """``[experiment]``: how each Table 1 case is flown (`simpilot.comparisons.hess.experiment`)."""
+    poles = sec.get("filter_poles_rad_s")
+    if not (isinstance(poles, list) and len(poles) == 2):
+        raise ConfigError(f"{sec.where}: 'filter_poles_rad_s' must be [a, b] rad/s")
+    settings = dict(
+        dt_s=sec.number("dt_s", positive=True), period_s=sec.number("period_s", positive=True),
+        run_in_s=sec.number("run_in_s", nonnegative=True), n_sines=sec.integer("n_sines", minimum=1),
+        filter_poles_rad_s=[check_number(v, f"{sec.where}: filter_poles_rad_s", positive=True) for v in poles],
+        band_power_fraction=sec.number("band_power_fraction", positive=True),
+        runs_per_case=sec.integer("runs_per_case", minimum=1), dwell_1_s=_dwell(sec),
+        dwell_0_min_s=sec.number("dwell_0_min_s", positive=True),
+        remnant_variance_time_constant_s=sec.number("remnant_variance_time_constant_s", positive=True),
+    )
+    sec.refuse_unknown()
+    return settings
+
+
+def _dwell(sec: Section) -> tuple[float, float]:
+    """``dwell_1_s = [min, max]``: the switch's position-1 dwell range (default the seed's 0.5-5 s)."""
+    dwell = sec.get("dwell_1_s", [0.5, 5.0])
+    if not (isinstance(dwell, list) and len(dwell) == 2):
+        raise ConfigError(f"{sec.where}: 'dwell_1_s' must be [min, max] seconds")
+    lo, hi = (check_number(v, f"{sec.where}: dwell_1_s") for v in dwell)
+    return lo, hi
 
 
 @dataclass(frozen=True)
@@ -83,18 +115,15 @@ def read_rows(sec: Section) -> dict[int, HessCase]:
 
 def read_settings(sec: Section, context: PilotContext, variant: str | None = None) -> StructuralSettings:
     no_variant("structural", variant)
+    sec.accept("source")  # documentation
     axes = tuple((display, control) for _, display, control in read_axes(sec, context, "structural"))
     rule = DesignRule(
         rate_gain_fraction=sec.number("rate_gain_fraction", DesignRule.rate_gain_fraction, positive=True),
         slowest_mode_rad_s=sec.number("slowest_mode_rad_s", DesignRule.slowest_mode_rad_s, nonnegative=True),
         min_crossover_rad_s=sec.number("min_crossover_rad_s", DesignRule.min_crossover_rad_s, nonnegative=True),
     )
-    dwell = sec.data.get("dwell_1_s", [0.5, 5.0])
-    if not (isinstance(dwell, list) and len(dwell) == 2):
-        raise ConfigError(f"{sec.where}: 'dwell_1_s' must be [min, max] seconds")
     return StructuralSettings(
-        rule=rule, rows=read_rows(sec), axes=axes,
-        dwell_1_s=tuple(check_number(v, f"{sec.where}: dwell_1_s") for v in dwell),
+        rule=rule, rows=read_rows(sec), axes=axes, dwell_1_s=_dwell(sec),
         dwell_0_min_s=sec.number("dwell_0_min_s", 0.5, positive=True),
         remnant_variance_time_constant_s=sec.number("remnant_variance_time_constant_s", 10.0, positive=True),
     )

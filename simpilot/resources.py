@@ -1,0 +1,112 @@
+"""What a run will need, known before its first tick: its log's size against the free disk (and the
+file-size limit), its memory against the memory available; one message saying how much and what to
+do when it cannot fit.
+
+The log size is exact before compression (`mcap_log.message_bytes` per logged tick; LZ4 saves little
+on noisy doubles). The memory is measured: the loop runs a few ticks at two small batch sizes under
+`tracemalloc` and the per-replica slope is scaled to the batch.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import resource
+import shutil
+import tracemalloc
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import SimulationError
+from .loop import Loop
+from .sinks.mcap_log import message_bytes
+
+#: batches below this size are not measured (their memory is a few hundred MB at most)
+MEASURED_FROM_REPLICAS = 4096
+TRIAL_REPLICAS = (256, 512)
+TRIAL_TICKS = 5
+#: margin on the measured memory (allocator overhead, arrays tracemalloc does not see; a 10^6-replica
+#: crossover run measured 812 B per replica here and took 1.19 kB of resident memory each)
+MEMORY_MARGIN = 2.0
+#: bytes the log's metadata (task, aircraft, filter files, parameters) may take
+METADATA_BYTES = 1 << 20
+#: a log larger than this is announced before the run starts
+ANNOUNCE_LOG_BYTES = 100 * 10**6
+LESS_LOG = "--no-log, --log-every N (every N-th tick) or --log-replicas A:B (a subset)"
+
+
+def size_text(n_bytes: float) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} B"
+
+
+@dataclass(frozen=True)
+class LogPlan:
+    """How much of a run a log holds."""
+
+    n_signals: int
+    n_replicas: int   # logged
+    n_ticks: int      # logged
+
+    @property
+    def bytes(self) -> int:
+        return self.n_ticks * message_bytes(self.n_signals, self.n_replicas) + METADATA_BYTES
+
+    def check(self, path: Path) -> None:
+        """Refuse a log the disk or the file-size limit cannot hold."""
+        need = self.bytes
+        what = (f"the log of {self.n_replicas} replica(s) x {self.n_ticks} ticks x {self.n_signals} signals "
+                f"needs up to {size_text(need)}")
+        folder = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
+        free = shutil.disk_usage(folder).free
+        if need > free:
+            raise SimulationError(f"{what}, and {folder} has {size_text(free)} free; log less: {LESS_LOG}")
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if limit != resource.RLIM_INFINITY and need > limit:
+            raise SimulationError(f"{what}, above this process's file-size limit of {size_text(limit)} "
+                                  f"(ulimit -f); log less: {LESS_LOG}")
+
+
+def available_memory_bytes() -> int:
+    """MemAvailable of /proc/meminfo (Linux), else the free physical pages."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def bytes_per_replica(loop: Loop) -> float:
+    """Memory one more replica takes in `loop`: the slope of tracemalloc's peak between two trial
+    batches of a few ticks (blocks reset and closed as in a run)."""
+    peaks = []
+    was_tracing = tracemalloc.is_tracing()
+    for n in TRIAL_REPLICAS:
+        if not was_tracing:
+            tracemalloc.start()
+        tracemalloc.reset_peak()
+        base = tracemalloc.get_traced_memory()[0]
+        loop.run(n_replicas=n, seed=0, duration_s=TRIAL_TICKS * loop.dt)
+        peaks.append(tracemalloc.get_traced_memory()[1] - base)
+        if not was_tracing:
+            tracemalloc.stop()
+    return max(peaks[1] - peaks[0], 0) / (TRIAL_REPLICAS[1] - TRIAL_REPLICAS[0])
+
+
+def check_memory(loop: Loop, n_replicas: int, extra_bytes: float = 0.0) -> None:
+    """Refuse a batch whose measured memory exceeds what is available."""
+    if n_replicas < MEASURED_FROM_REPLICAS:
+        return
+    per = bytes_per_replica(loop) * MEMORY_MARGIN
+    need = per * n_replicas + extra_bytes
+    free = available_memory_bytes()
+    if need > free:
+        fit = max(1, math.floor((free - extra_bytes) / per)) if per else n_replicas
+        raise SimulationError(
+            f"{n_replicas} replicas need about {size_text(need)} of memory ({size_text(per)} each), and "
+            f"{size_text(free)} is available; run at most ~{fit} replicas at once (split the batch over several seeds)")

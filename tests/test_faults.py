@@ -1,0 +1,132 @@
+"""Fault injection: runs killed (SIGKILL) or terminated (SIGTERM) at random ticks, two writers of one
+log, a full disk (the file-size limit of a child process), targets that cannot be written."""
+
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from simpilot.sinks.mcap_log import read_log, recover
+from tests.conftest import ROOT, SMALL, TASK
+
+LONG_S = "3000"  # sim seconds: long enough to be cut anywhere
+
+
+def simpilot(*args, cwd, preexec_fn=None):
+    return subprocess.Popen([sys.executable, "-m", "simpilot.cli", *map(str, args)], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=preexec_fn,
+                            env=os.environ | {"PYTHONPATH": str(ROOT)})
+
+
+def wait_for_ticks(partial, min_bytes=150_000, timeout=60):
+    """Until the unfinished log holds a few complete chunks."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if partial.exists() and partial.stat().st_size >= min_bytes:
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"{partial} never grew")
+
+
+@pytest.fixture(scope="module")
+def uncut(tmp_path_factory):
+    """The uninterrupted run every cut run must be a prefix of (same seed, same duration)."""
+    folder = tmp_path_factory.mktemp("uncut")
+    proc = simpilot("run", SMALL, "--duration", "600", "--seed", 4, "--log", "full.mcap", cwd=folder)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    return read_log(folder / "full.mcap")
+
+
+def assert_prefix(log, full):
+    n = log.time_s.size
+    assert 0 < n < full.time_s.size
+    np.testing.assert_array_equal(log.time_s, full.time_s[:n])
+    for name in full.signals:
+        np.testing.assert_array_equal(log[name], full[name][:, :n])
+
+
+@pytest.mark.parametrize("delay_s", np.random.default_rng(2).uniform(0.0, 1.0, 2).round(2).tolist())
+def test_sigkill_leaves_a_recoverable_prefix(tmp_path, uncut, delay_s):
+    proc = simpilot("run", SMALL, "--duration", LONG_S, "--seed", 4, "--log", "k.mcap", cwd=tmp_path)
+    partial = tmp_path / "k.mcap.partial"
+    wait_for_ticks(partial)
+    time.sleep(delay_s)
+    proc.kill()
+    proc.communicate(timeout=30)
+    got = read_log(partial)
+    assert got.recovered and "complete tick(s) recovered" in got.recovered
+    assert got.metadata["seed"] == "4" and got.metadata["status"] == "running"
+    if got.time_s.size < uncut.time_s.size:
+        assert_prefix(got, uncut)
+    path, fixed = recover(partial)
+    assert path == tmp_path / "k.mcap" and not partial.exists()
+    assert fixed.recovered is None and fixed.metadata["status"] == "recovered"
+    assert fixed.metadata["n_ticks"] == str(got.time_s.size)
+    np.testing.assert_array_equal(fixed["error_deg"], got["error_deg"])
+
+
+def test_sigterm_finalises_the_log_as_interrupted(tmp_path, uncut):
+    proc = simpilot("run", SMALL, "--duration", LONG_S, "--seed", 4, "--log", "t.mcap", cwd=tmp_path)
+    wait_for_ticks(tmp_path / "t.mcap.partial")
+    proc.terminate()
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    assert "interrupted (SIGTERM)" in out and "Traceback" not in err
+    got = read_log(tmp_path / "t.mcap")
+    assert got.recovered is None and got.metadata["status"] == "interrupted"
+    assert_prefix(got, uncut)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.mcap"]
+
+
+def test_two_writers_of_one_log(tmp_path):
+    """--overwrite: the second is refused while the first writes; without it: the next free name."""
+    first = simpilot("run", SMALL, "--duration", LONG_S, "--log", "w.mcap", "--overwrite", cwd=tmp_path)
+    wait_for_ticks(tmp_path / "w.mcap.partial", min_bytes=1)
+    second = simpilot("run", SMALL, "--duration", "6", "--log", "w.mcap", "--overwrite", cwd=tmp_path)
+    _, err = second.communicate(timeout=60)
+    assert second.returncode == 2
+    assert err.strip() == ("simpilot: error: w.mcap: another simpilot run is writing this log (w.mcap.partial); "
+                           "wait for it or give another --log")
+    third = simpilot("run", SMALL, "--duration", "6", "--log", "w.mcap", cwd=tmp_path)
+    out, err = third.communicate(timeout=60)
+    assert third.returncode == 0 and "log: w-1.mcap (completed" in out, err
+    first.send_signal(signal.SIGINT)
+    _, err = first.communicate(timeout=30)
+    assert first.returncode == 130, err
+    assert read_log(tmp_path / "w.mcap").metadata["status"] == "interrupted"
+    assert read_log(tmp_path / "w-1.mcap").metadata["status"] == "completed"
+
+
+def _limit_file_size(n_bytes):
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (n_bytes, n_bytes))
+
+
+def test_a_log_larger_than_the_file_size_limit_is_refused_before_the_run(tmp_path):
+    proc = simpilot("run", TASK, "--replicas", 3, "--log", "big.mcap", cwd=tmp_path,
+                    preexec_fn=_limit_file_size(2_000_000))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert err.startswith("simpilot: error: the log of 3 replica(s) x 10192 ticks x 28 signals needs up to ")
+    assert "above this process's file-size limit of 2 MB (ulimit -f); log less: --no-log" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_disk_that_fills_during_the_run_stops_it_and_removes_the_log(tmp_path):
+    """The size check passed (patched away here), the file system refuses a write mid-run."""
+    script = ("import sys; from simpilot import resources; resources.LogPlan.check = lambda self, path: None; "
+              "from simpilot.cli import main; sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.Popen([sys.executable, "-c", script, "run", str(SMALL), "--duration", "600", "--log", "f.mcap"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_limit_file_size(300_000), env=os.environ | {"PYTHONPATH": str(ROOT)})
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("simpilot: error: f.mcap.partial: File too large at t = ")
+    assert "the run was stopped and its log removed" in lines[0]
+    assert list(tmp_path.iterdir()) == []

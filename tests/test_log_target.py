@@ -1,0 +1,123 @@
+"""Log names reserved before the first tick, never replacing a log or an input; sizes and memory known
+before running; decimated and partial logs; every finalised log readable by Rerun."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from simpilot import resources, runner
+from simpilot.errors import SimulationError
+from simpilot.loop import Loop
+from simpilot.sinks.log_target import LogTarget
+from simpilot.sinks.mcap_log import read_log, recover
+from tests.conftest import TASK, designed
+from tests.test_cli import one_line_error, run_cli
+
+
+def fly(task, folder, name="r.mcap", **kw):
+    log = runner.LogRequest(folder / name, **{k: kw.pop(k) for k in ("overwrite", "every", "replicas") if k in kw})
+    kw.setdefault("duration_s", 21.0)
+    return runner.run(task, designed(task, "crossover"), log_path=log, **kw)
+
+
+def test_a_taken_name_gives_the_next_free_one(task, tmp_path):
+    first = fly(task, tmp_path).log_path
+    (tmp_path / "r-1.mcap.partial").write_bytes(b"a killed run's remains")  # kept for recovery
+    second = fly(task, tmp_path).log_path
+    assert (first.name, second.name) == ("r.mcap", "r-2.mcap")
+    assert (tmp_path / "r-1.mcap.partial").read_bytes() == b"a killed run's remains"
+    replaced = fly(task, tmp_path, overwrite=True, seed=5).log_path
+    assert replaced == first and read_log(first).metadata["seed"] == "5"
+
+
+@pytest.mark.parametrize("make,expected", [
+    (lambda d: d, "is a directory; give a file name for the log"),
+    (lambda d: TASK, "is an input of this run; give the log another name"),
+    (lambda d: Path(__file__), "exists and is not an MCAP log; refusing to replace it"),
+    (lambda d: d / "x.mcap.partial", "a log name cannot end in .partial"),
+])
+def test_bad_targets_are_refused_before_the_first_tick(task, tmp_path, make, expected):
+    target = make(tmp_path)
+    before = target.read_bytes() if target.is_file() else None
+    with pytest.raises(SimulationError, match=expected):
+        runner.run(task, designed(task, "none"), duration_s=21.0,
+                   log_path=runner.LogRequest(target, overwrite=True))
+    if before is not None:
+        assert target.read_bytes() == before
+
+
+def test_a_log_folder_that_is_a_file(capsys, tmp_path):
+    (tmp_path / "plain").write_text("")
+    assert f"{tmp_path / 'plain'} is a file, not a folder" in one_line_error(
+        capsys, "run", TASK, "--log", tmp_path / "plain" / "x.mcap", "--duration", 21)
+
+
+def test_every_nth_tick_of_some_replicas(task, tmp_path):
+    full = read_log(fly(task, tmp_path, "all.mcap", n_replicas=4, seed=3).log_path)
+    part = read_log(fly(task, tmp_path, "part.mcap", n_replicas=4, seed=3, every=7, replicas=slice(1, 3)).log_path)
+    assert part.metadata["log_every_ticks"] == "7" and part.metadata["logged_replicas"] == "1:3"
+    np.testing.assert_array_equal(part.replicas, [1, 2])
+    np.testing.assert_array_equal(part.time_s, full.time_s[::7])
+    for name in full.signals:
+        np.testing.assert_array_equal(part[name], full[name][1:3, ::7])
+
+
+def test_the_log_size_estimate_bounds_the_file(task, tmp_path):
+    request = runner.LogRequest(tmp_path / "s.mcap")
+    plan = runner.log_plan(task, 6, 21.0, request)
+    size = fly(task, tmp_path, "s.mcap", n_replicas=6).log_path.stat().st_size
+    assert 0.5 * plan.bytes < size <= plan.bytes
+    assert (plan.n_replicas, plan.n_ticks, plan.n_signals) == (6, 2100, len(task.signals.names))
+
+
+def test_the_disk_check_says_how_much_and_what_to_do(task, tmp_path, monkeypatch):
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10**9, 10**9 - 1000, 1000))
+    with pytest.raises(SimulationError, match=r"needs up to 1.\d+ MB, and .* has 1 kB free; log less: --no-log"):
+        fly(task, tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_memory_is_measured_and_refused_before_running(task, monkeypatch):
+    loop = Loop(task.make_vehicle(), task.make_disturbance(), designed(task, "crossover"), task.signals, task.dt_s)
+    per = resources.bytes_per_replica(loop)
+    assert 200 < per < 20_000
+    monkeypatch.setattr(resources, "available_memory_bytes", lambda: 10**6)
+    with pytest.raises(SimulationError, match=r"5000 replicas need about .* MB of memory .* each\), and 1 MB is "
+                                              r"available; run at most ~\d+ replicas at once"):
+        runner.run(task, designed(task, "crossover"), n_replicas=5000, duration_s=21.0)
+
+
+def test_a_reserved_name_is_locked(tmp_path):
+    held = LogTarget.reserve(tmp_path / "l.mcap", overwrite=True)
+    with pytest.raises(SimulationError, match="another simpilot run is writing this log"):
+        LogTarget.reserve(tmp_path / "l.mcap", overwrite=True)
+    assert LogTarget.reserve(tmp_path / "l.mcap").path.name == "l-1.mcap"
+    with pytest.raises(Exception, match="still writing"):
+        recover(held.partial)
+    held.discard()
+    assert not held.partial.exists()
+
+
+def test_rerun_reads_every_finalised_log(task, tmp_path):
+    """What read_log accepts as finalised (completed, interrupted, recovered) `rerun mcap convert` reads."""
+    rerun = Path(sys.executable).with_name("rerun")
+    done = fly(task, tmp_path, "done.mcap", n_replicas=2).log_path
+    cut = tmp_path / "cut.mcap.partial"
+    cut.write_bytes(done.read_bytes()[: done.stat().st_size // 2])
+    assert read_log(cut).recovered
+    recovered, log = recover(cut)
+    assert log.metadata["status"] == "recovered" and 0 < log.time_s.size < 2100
+    for path in (done, recovered):
+        proc = subprocess.run([str(rerun), "mcap", "convert", str(path), "-o", str(path.with_suffix(".rrd"))],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0 and path.with_suffix(".rrd").stat().st_size > 0, proc.stderr
+
+
+def test_a_large_log_is_announced(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr("simpilot.commands.run.ANNOUNCE_LOG_BYTES", 1)
+    code, _, err = run_cli(capsys, "run", TASK, "--duration", 21, "--log", tmp_path / "a.mcap")
+    assert code == 0 and err.startswith("simpilot: the log will take up to ")
