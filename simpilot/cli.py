@@ -12,6 +12,7 @@ import math
 import os
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -187,7 +188,10 @@ def main(argv: list[str] | None = None) -> int:
         return _report(conflict)
     previous = signal.signal(signal.SIGTERM, _terminated)  # SIGTERM ends work like Ctrl-C
     try:
-        return COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            if not os.environ.get(DEBUG):  # numpy's overflow warnings: the checks that follow give the message
+                warnings.simplefilter("ignore", RuntimeWarning)
+            return COMMANDS[args.command](args)
     except SimpilotError as exc:
         return _report(str(exc))
     except KeyboardInterrupt as exc:

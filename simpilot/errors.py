@@ -25,5 +25,5 @@ class Interrupted(KeyboardInterrupt):
     """Work stopped by a signal (SIGINT: Ctrl-C, SIGTERM) at a tick boundary."""
 
     def __init__(self, signum: int = signal.SIGINT):
-        super().__init__(signal.Signals(signum).name)
+        super().__init__(int(signum))  # the number alone: it pickles
         self.signum = int(signum)

@@ -31,7 +31,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
-from .errors import ConfigError, Interrupted, SimulationError
+from .errors import ConfigError, SimulationError
 from .signals import SignalMap, column_index
 
 #: the signals that end a run at a tick boundary instead of killing it
@@ -41,21 +41,26 @@ HANDLE_SIGNALS = True
 
 
 @contextlib.contextmanager
-def signals_deferred() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM over a step that must not be cut (a log's finalisation); one that
-    arrived meanwhile is raised as `Interrupted` after it."""
-    if not HANDLE_SIGNALS or threading.current_thread() is not threading.main_thread():
-        yield
-        return
+def stopping_on_signals(loop: "Loop") -> Iterator[list[int]]:
+    """While open, SIGINT and SIGTERM ask `loop` to stop after its current tick, and are listed (in the
+    list it yields) instead of raising: a run held open from its log's reservation to its
+    finalisation cannot be cut by a second signal. In the main thread only, and not in a batch's
+    worker processes."""
     arrived: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, _: arrived.append(signum)) for sig in STOP_SIGNALS}
+    if not HANDLE_SIGNALS or threading.current_thread() is not threading.main_thread():
+        yield arrived
+        return
+
+    def stop(signum, _frame) -> None:
+        arrived.append(signum)
+        loop.request_stop(signum)
+
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS}
     try:
-        yield
+        yield arrived
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if arrived:
-        raise Interrupted(arrived[0])
 
 
 @dataclass(frozen=True)
@@ -143,7 +148,7 @@ class Loop:
             raise SimulationError(f"pilot {self.pilot.name!r} flies only in real time")
         if needs.max_replicas is not None and n_replicas > needs.max_replicas:
             raise SimulationError(f"pilot {self.pilot.name!r} flies at most {needs.max_replicas} replica(s) at once")
-        with threadpool_limits(1, user_api="blas"):
+        with threadpool_limits(1, user_api="blas"), stopping_on_signals(self):
             return self._run(n_replicas, seed, duration_s, realtime, sinks, progress)
 
     def _plans(self, sinks: tuple[Sink, ...]):
@@ -180,11 +185,6 @@ class Loop:
         no_exogenous = np.zeros((n_replicas, 0))
         check_every = max(1, int(round(1.0 / self.dt)))
         lateness = np.zeros(n_ticks) if realtime else None
-        self._stop, self._stopped_by = False, None
-        previous_handlers = {}
-        if HANDLE_SIGNALS and threading.current_thread() is threading.main_thread():
-            previous_handlers = {sig: signal.signal(sig, lambda signum, _: self.request_stop(signum))
-                                 for sig in STOP_SIGNALS}
         k = 0
         try:
             vehicle.reset(rng_vehicle, n_replicas)
@@ -233,11 +233,10 @@ class Loop:
                 advance_vehicle(u, w)
                 advance_disturbance()
                 k += 1
-        finally:
-            for sig, handler in previous_handlers.items():
-                signal.signal(sig, handler)
+        finally:  # a stop is consumed by the run it ends (asked for before it, it ends it before its first tick)
+            stopped_by, self._stop, self._stopped_by = self._stopped_by, False, None
             for block in (vehicle, disturbance, pilot):
                 block.close()
         timing = Timing(self.dt, lateness[:k]) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
-        return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else self._stopped_by)
+        return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else stopped_by)

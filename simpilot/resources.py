@@ -17,7 +17,7 @@ import tracemalloc
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import SimulationError
+from .errors import Interrupted, SimulationError
 from .loop import Loop
 from .sinks.mcap_log import message_bytes
 
@@ -91,7 +91,9 @@ def bytes_per_replica(loop: Loop) -> float:
             tracemalloc.start()
         tracemalloc.reset_peak()
         base = tracemalloc.get_traced_memory()[0]
-        loop.run(n_replicas=n, seed=0, duration_s=TRIAL_TICKS * loop.dt)
+        trial = loop.run(n_replicas=n, seed=0, duration_s=TRIAL_TICKS * loop.dt)
+        if trial.stopped_by is not None:  # a signal during the trial ends the run it was for
+            raise Interrupted(trial.stopped_by)
         peaks.append(tracemalloc.get_traced_memory()[1] - base)
         if not was_tracing:
             tracemalloc.stop()

@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import json
 import multiprocessing
-import pickle
 import platform
 import signal
 import time
@@ -24,8 +23,8 @@ import numpy as np
 from . import __version__, noise, progress
 from . import loop as loop_module
 from .blocks import Pilot
-from .errors import Interrupted, SimulationError
-from .loop import Loop, RunResult, signals_deferred
+from .errors import Interrupted, SimpilotError, SimulationError
+from .loop import Loop, RunResult, stopping_on_signals
 from .resources import LogPlan, check_memory
 from .sinks.mcap_log import McapLog
 from .sinks.scores import ScoreAccumulator
@@ -53,6 +52,8 @@ class RunOutcome:
     window_s: tuple[float, float]
     log_path: Path | None
     wall_s: float
+    #: the signal that interrupted the run or came while its log was finalised (the exit is 128 + it)
+    stopped_by: int | None = None
 
 
 def run_metadata(task: Task, loop: Loop, seed: int, n_replicas: int, duration_s: float) -> dict[str, str]:
@@ -115,30 +116,34 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
             "(scores are taken after it)"
         )
     loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
-    check_memory(loop, n_replicas * memory_share)
     scores = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
     request = _request(log_path)
-    log = None
-    if request is not None:
-        log_plan(task, n_replicas, duration, request).check(request.path)
-        log = McapLog(request.path, overwrite=request.overwrite, every=request.every, replicas=request.replicas,
-                      inputs=(task.path, task.vehicle_path, task.disturbance.filter_path),
-                      metadata=lambda: run_metadata(task, loop, seed, n_replicas, duration))
-    sinks = (scores,) if log is None else (scores, log)
-    t0 = time.perf_counter()
-    try:
-        result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime, sinks=sinks,
-                          progress=progress)
-        wall = time.perf_counter() - t0
-        path = None
-        if log is not None:
-            extra = {} if result.timing is None else {"realtime": result.timing.summary()}
-            with signals_deferred():  # a second Ctrl-C or SIGTERM does not cut the finalisation
-                path = log.finish(result.status, extra, None if result.timing is None else result.timing.lateness_s)
-    finally:
-        for sink in sinks:  # an unfinished log is removed
-            sink.close()
-    return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall)
+    sinks: tuple = (scores,)
+    # from the memory check to the log's finalisation a signal only stops the loop (a second one
+    # cannot cut the finalisation); one that came before the first tick leaves the run empty
+    with stopping_on_signals(loop) as arrived:
+        try:
+            check_memory(loop, n_replicas * memory_share)
+            if request is not None:
+                log_plan(task, n_replicas, duration, request).check(request.path)
+                sinks = (scores, McapLog(
+                    request.path, overwrite=request.overwrite, every=request.every, replicas=request.replicas,
+                    inputs=(task.path, task.vehicle_path, task.disturbance.filter_path),
+                    metadata=lambda: run_metadata(task, loop, seed, n_replicas, duration)))
+            t0 = time.perf_counter()
+            result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime,
+                              sinks=sinks, progress=progress)
+            wall = time.perf_counter() - t0
+            path = None
+            if request is not None:
+                timing = result.timing
+                extra = {} if timing is None else {"realtime": timing.summary()}
+                path = sinks[1].finish(result.status, extra, None if timing is None else timing.lateness_s)
+        finally:
+            for sink in sinks:  # an unfinished log is removed
+                sink.close()
+    stopped = result.stopped_by or (arrived[0] if arrived else None)
+    return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall, stopped)
 
 
 #: replica-seconds done by every chunk of a parallel batch (a shared multiprocessing.Value)
@@ -151,7 +156,7 @@ def _share_progress(done) -> None:
 
 
 def _init_worker(done) -> None:
-    """A pool worker: Ctrl-C is its parent's to handle (it ends the pool), SIGTERM kills it."""
+    """A worker process: Ctrl-C is its parent's to handle (it ends the workers), SIGTERM kills it."""
     _share_progress(done)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -177,23 +182,58 @@ def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.See
     with noise.drawn_inline() if chunks > 1 else contextlib.nullcontext():  # every core runs a chunk
         out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s, progress=progress,
                   memory_share=chunks)
-    if out.result.status == "interrupted":  # the batch ends as interrupted
-        raise Interrupted(out.result.stopped_by or signal.SIGINT)
+    if out.stopped_by is not None:  # the batch ends as interrupted
+        raise Interrupted(out.stopped_by)
     return out.scores
 
 
-def _pickled_chunk_scores(blocks: bytes, n_replicas: int, seed: np.random.SeedSequence,
-                          duration_s: float, chunks: int) -> dict[str, np.ndarray]:
-    task, pilot = pickle.loads(blocks)
-    return _chunk_scores(task, pilot, n_replicas, seed, duration_s, chunks, _counter(n_replicas, task.dt_s))
+def _worker(conn, task: Task, pilot: Pilot, n_replicas: int, seed: np.random.SeedSequence, duration_s: float,
+            chunks: int, done) -> None:
+    """A chunk in a forked process (the blocks as they were at the fork): sends ("scores", scores) or
+    ("error", a SimpilotError)."""
+    _init_worker(done)
+    try:
+        result = ("scores", _chunk_scores(task, pilot, n_replicas, seed, duration_s, chunks,
+                                          _counter(n_replicas, task.dt_s)))
+    except SimpilotError as exc:
+        result = ("error", exc)
+    except BaseException as exc:  # noqa: BLE001 (reported in the parent as one line)
+        result = ("error", SimulationError(f"a Monte Carlo worker failed: {type(exc).__name__}: {exc}"))
+    conn.send(result)
+    conn.close()
+
+
+def _check_alive(workers: list) -> None:
+    """A worker that died (killed, out of memory) is one error, not a hang (one that answered exits 0)."""
+    for proc, _ in workers:
+        if proc.exitcode not in (None, 0):
+            raise SimulationError(f"a Monte Carlo worker process (pid {proc.pid}) died with exit code "
+                                  f"{proc.exitcode} (killed, or out of memory?)")
+
+
+def _collect(workers: list, show: Callable[[], None]) -> list[dict[str, np.ndarray]]:
+    """Every worker's scores."""
+    parts = []
+    for proc, conn in workers:
+        while not conn.poll(0.5):
+            show()
+        try:
+            kind, value = conn.recv()
+        except EOFError:
+            raise SimulationError(f"a Monte Carlo worker process (pid {proc.pid}) died mid-answer") from None
+        if kind == "error":
+            raise value
+        parts.append(value)
+    return parts
 
 
 def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,
                chunks: int = 1, desc: str = "Monte Carlo") -> tuple[dict[str, np.ndarray], float]:
     """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in parallel:
     chunk i seeded by SeedSequence(seed).spawn(chunks)[i], the first in this process and the others in
-    worker processes; a single chunk runs here with the plain seed. Results depend on (seed, chunks)
-    only. A progress line (replica-seconds of every chunk) shows on a terminal."""
+    forked worker processes; a single chunk runs here with the plain seed. Results depend on (seed,
+    chunks) only. A progress line (replica-seconds of every chunk) shows on a terminal; an interrupted
+    or failed batch leaves no worker running."""
     t0 = time.perf_counter()
     chunks = max(1, min(chunks, n_replicas))
     with progress.bar(n_replicas * duration_s, desc, unit="replica-s") as line:
@@ -203,27 +243,32 @@ def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration
             return scores, time.perf_counter() - t0
         sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
         seeds = np.random.SeedSequence(seed).spawn(chunks)
-        # the other chunks in worker processes, the first one here meanwhile; the blocks are pickled
-        # before the first chunk starts (pickling on a thread would race with this chunk's reset)
-        blocks = pickle.dumps((task, pilot))
-        done = multiprocessing.get_context("fork").Value("d", 0.0)
+        context = multiprocessing.get_context("fork")
+        done = context.Value("d", 0.0)
         _share_progress(done)
 
-        def show() -> None:
-            line.update(done.value - line.n)
+        workers: list = []
 
-        pool = multiprocessing.get_context("fork").Pool(chunks - 1, initializer=_init_worker, initargs=(done,))
+        def show() -> None:  # every simulated second of this process's chunk, and while waiting
+            line.update(done.value - line.n)
+            _check_alive(workers)
+
         try:
-            others = pool.starmap_async(_pickled_chunk_scores,
-                                        [(blocks, n, s, duration_s, chunks) for n, s in zip(sizes[1:], seeds[1:])])
+            # forked before this process's chunk starts: each worker has the blocks before any reset
+            for n, s in zip(sizes[1:], seeds[1:]):
+                receive, send = context.Pipe(duplex=False)
+                proc = context.Process(target=_worker, args=(send, task, pilot, n, s, duration_s, chunks, done),
+                                       daemon=True)
+                proc.start()
+                send.close()
+                workers.append((proc, receive))
             first = _chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, chunks,
                                   _counter(sizes[0], task.dt_s, show))
-            while not others.ready():
-                others.wait(0.5)
-                show()
-            parts = [first] + others.get()
+            parts = [first] + _collect(workers, show)
         finally:
-            pool.terminate()  # an interrupted or failed batch leaves no worker running
-            pool.join()
+            for proc, _ in workers:
+                if proc.is_alive():
+                    proc.terminate()
+                proc.join()
     scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     return scores, time.perf_counter() - t0

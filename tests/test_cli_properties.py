@@ -35,7 +35,8 @@ def command_lines(draw):
     if command == "run" and "--duration" not in chosen:
         argv += ["--duration", "5.5"]
     if command == "montecarlo":
-        argv += ["--window", "0.5", "--replicas", "3"] if "--window" not in chosen else []
+        argv += [] if "--window" in chosen else ["--window", "0.5"]
+        argv += [] if "--replicas" in chosen else ["--replicas", "3"]
     return argv
 
 
@@ -46,9 +47,10 @@ def test_any_option_combination_gives_a_clear_answer(capsys, tmp_path_factory, m
     folder = tmp_path_factory.mktemp("cli")
     monkeypatch.chdir(folder)
     code = main(argv)
-    _, err = capsys.readouterr()
-    assert "Traceback" not in err
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err and "internal error" not in err, (argv, err)
     if code in (0, 1):
+        assert "error" not in err and ("Monte Carlo" in out if argv[0] == "montecarlo" else "RMS scores" in out)
         return
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("simpilot: error:"), (argv, err)

@@ -17,10 +17,26 @@ from tests.conftest import ROOT, SMALL, TASK
 LONG_S = "3000"  # sim seconds: long enough to be cut anywhere
 
 
+STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def no_process_left():
+    """A failing test leaves no run going (its process group is killed)."""
+    yield
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
 def simpilot(*args, cwd, preexec_fn=None):
-    return subprocess.Popen([sys.executable, "-m", "simpilot.cli", *map(str, args)], cwd=cwd,
+    proc = subprocess.Popen([sys.executable, "-m", "simpilot.cli", *map(str, args)], cwd=cwd,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=preexec_fn,
-                            env=os.environ | {"PYTHONPATH": str(ROOT)})
+                            env=os.environ | {"PYTHONPATH": str(ROOT)}, start_new_session=True)
+    STARTED.append(proc)
+    return proc
 
 
 def wait_for_ticks(partial, min_bytes=150_000, timeout=60):
@@ -45,7 +61,7 @@ def uncut(tmp_path_factory):
 
 def assert_prefix(log, full):
     n = log.time_s.size
-    assert 0 < n < full.time_s.size
+    assert 0 < n < full.time_s.size, "cut after the uncut run's end: the kill came too late to compare"
     np.testing.assert_array_equal(log.time_s, full.time_s[:n])
     for name in full.signals:
         np.testing.assert_array_equal(log[name], full[name][:, :n])
@@ -62,8 +78,7 @@ def test_sigkill_leaves_a_recoverable_prefix(tmp_path, uncut, delay_s):
     got = read_log(partial)
     assert got.recovered and "complete tick(s) recovered" in got.recovered
     assert got.metadata["seed"] == "4" and got.metadata["status"] == "running"
-    if got.time_s.size < uncut.time_s.size:
-        assert_prefix(got, uncut)
+    assert_prefix(got, uncut)
     path, fixed = recover(partial)
     assert path == tmp_path / "k.mcap" and not partial.exists()
     assert fixed.recovered is None and fixed.metadata["status"] == "recovered"
@@ -117,7 +132,7 @@ def test_a_log_larger_than_the_file_size_limit_is_refused_before_the_run(tmp_pat
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_disk_that_fills_during_the_run_stops_it_and_removes_the_log(tmp_path):
+def test_a_disk_that_fills_during_the_run_stops_it_and_keeps_its_complete_chunks(tmp_path):
     """The size check passed (patched away here), the file system refuses a write mid-run."""
     script = ("import sys; from simpilot import resources; resources.LogPlan.check = lambda self, path: None; "
               "from simpilot.cli import main; sys.exit(main(sys.argv[1:]))")
@@ -128,5 +143,36 @@ def test_a_disk_that_fills_during_the_run_stops_it_and_removes_the_log(tmp_path)
     assert proc.returncode == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("simpilot: error: f.mcap.partial: File too large at t = ")
-    assert "the run was stopped and its log removed" in lines[0]
-    assert list(tmp_path.iterdir()) == []
+    assert "the run was stopped, its complete chunks are kept (simpilot recover f.mcap.partial)" in lines[0]
+    assert [p.name for p in tmp_path.iterdir()] == ["f.mcap.partial"]
+    cut = float(lines[0].split("at t = ")[1].split(" s;")[0])
+    got = read_log(tmp_path / "f.mcap.partial")
+    assert got.recovered and 0 < got.time_s[-1] <= cut
+
+
+def test_a_second_signal_does_not_cut_the_log(tmp_path):
+    """Two SIGINTs 1 ms apart: the second comes while the first's run is being finalised."""
+    proc = simpilot("run", SMALL, "--duration", LONG_S, "--log", "twice.mcap", cwd=tmp_path)
+    wait_for_ticks(tmp_path / "twice.mcap.partial")
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.001)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130 and "interrupted (SIGINT)" in out and "log: twice.mcap (interrupted" in out, err
+    assert read_log(tmp_path / "twice.mcap").metadata["status"] == "interrupted"
+
+
+def test_a_monte_carlo_worker_that_dies_is_one_error_not_a_hang(tmp_path):
+    proc = simpilot("montecarlo", SMALL, "--pilot", "crossover", "--replicas", 4, "--chunks", 2, "--run-in", 0,
+                    "--window", 100000, cwd=tmp_path)
+    deadline = time.time() + 60
+    children = []
+    while not children and time.time() < deadline:
+        time.sleep(0.2)
+        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    time.sleep(1.0)
+    os.kill(int(children[0]), signal.SIGKILL)
+    t0 = time.time()
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and time.time() - t0 < 5
+    assert err.startswith("simpilot: error: a Monte Carlo worker process (pid ") and "died with exit code -9" in err

@@ -1,6 +1,7 @@
 """Log names reserved before the first tick, never replacing a log or an input; sizes and memory known
 before running; decimated and partial logs; every finalised log readable by Rerun."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -10,12 +11,13 @@ import numpy as np
 import pytest
 
 from simpilot import resources, runner
-from simpilot.errors import SimulationError
+from simpilot.errors import SimpilotError, SimulationError
 from simpilot.loop import Loop
 from simpilot.sinks.log_target import LogTarget
-from simpilot.sinks.mcap_log import read_log, recover
+from simpilot.sinks.mcap_log import McapLog, read_log, recover
 from tests.conftest import TASK, designed
 from tests.test_cli import one_line_error, run_cli
+from tests.test_loop import StopAt
 
 
 def fly(task, folder, name="r.mcap", **kw):
@@ -34,11 +36,29 @@ def test_a_taken_name_gives_the_next_free_one(task, tmp_path):
     assert replaced == first and read_log(first).metadata["seed"] == "5"
 
 
+def _text(folder):
+    (folder / "notes.mcap").write_text("my notes")
+    return folder / "notes.mcap"
+
+
+def _fifo(folder):
+    os.mkfifo(folder / "pipe.mcap")
+    return folder / "pipe.mcap"
+
+
+def _killed(folder):
+    (folder / "k.mcap.partial").write_bytes(b"\x89MCAP0\r\n what a killed run wrote")
+    return folder / "k.mcap"
+
+
 @pytest.mark.parametrize("make,expected", [
     (lambda d: d, "is a directory; give a file name for the log"),
     (lambda d: TASK, "is an input of this run; give the log another name"),
-    (lambda d: Path(__file__), "exists and is not an MCAP log; refusing to replace it"),
-    (lambda d: d / "x.mcap.partial", "a log name cannot end in .partial"),
+    (_text, "exists and is not an MCAP log; refusing to replace it"),
+    (lambda d: Path(__file__), "a log's name ends in .mcap"),
+    (lambda d: d / "x.mcap.partial", "a log's name ends in .mcap"),
+    (_fifo, "exists and is not a regular file"),
+    (_killed, "k.mcap.partial: holds what a killed run logged; `simpilot recover"),
 ])
 def test_bad_targets_are_refused_before_the_first_tick(task, tmp_path, make, expected):
     target = make(tmp_path)
@@ -95,23 +115,43 @@ def test_a_reserved_name_is_locked(tmp_path):
     held = LogTarget.reserve(tmp_path / "l.mcap", overwrite=True)
     with pytest.raises(SimulationError, match="another simpilot run is writing this log"):
         LogTarget.reserve(tmp_path / "l.mcap", overwrite=True)
-    assert LogTarget.reserve(tmp_path / "l.mcap").path.name == "l-1.mcap"
-    with pytest.raises(Exception, match="still writing"):
+    other = LogTarget.reserve(tmp_path / "l.mcap")
+    assert other.path.name == "l-1.mcap"
+    with pytest.raises(SimpilotError, match="still writing"):
         recover(held.partial)
-    held.discard()
-    assert not held.partial.exists()
+    for target in (held, other):
+        target.discard()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_recover_puts_a_finalised_partial_in_place_and_refuses_others(task, tmp_path):
+    """A run killed between finalising its log and renaming it left a whole MCAP as .partial."""
+    done = fly(task, tmp_path, "d.mcap").log_path
+    done.rename(tmp_path / "d.mcap.partial")
+    path, log = recover(tmp_path / "d.mcap.partial")
+    assert path == done and log.metadata["status"] == "completed" and log.recovered is None
+    with pytest.raises(SimpilotError, match="recover takes the NAME.mcap.partial"):
+        recover(done)
+    (tmp_path / "e.mcap.partial").write_bytes(b"")
+    with pytest.raises(SimpilotError, match="empty \\(its run was killed before its first tick\\); remove it"):
+        recover(tmp_path / "e.mcap.partial")
 
 
 def test_rerun_reads_every_finalised_log(task, tmp_path):
     """What read_log accepts as finalised (completed, interrupted, recovered) `rerun mcap convert` reads."""
     rerun = Path(sys.executable).with_name("rerun")
     done = fly(task, tmp_path, "done.mcap", n_replicas=2).log_path
+    loop = Loop(task.make_vehicle(), task.make_disturbance(), designed(task, "none"), task.signals, task.dt_s)
+    log = McapLog(tmp_path / "stopped.mcap")
+    result = loop.run(n_replicas=1, seed=0, duration_s=30.0, sinks=(log, StopAt(loop, 250)))
+    stopped = log.finish(result.status)
+    assert read_log(stopped).metadata["status"] == "interrupted"
     cut = tmp_path / "cut.mcap.partial"
     cut.write_bytes(done.read_bytes()[: done.stat().st_size // 2])
     assert read_log(cut).recovered
     recovered, log = recover(cut)
     assert log.metadata["status"] == "recovered" and 0 < log.time_s.size < 2100
-    for path in (done, recovered):
+    for path in (done, stopped, recovered):
         proc = subprocess.run([str(rerun), "mcap", "convert", str(path), "-o", str(path.with_suffix(".rrd"))],
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 0 and path.with_suffix(".rrd").stat().st_size > 0, proc.stderr

@@ -31,7 +31,7 @@ def main(args: argparse.Namespace) -> int:
     if log is not None:
         plan = log_plan(task, args.replicas, duration, log)
         if plan.bytes >= ANNOUNCE_LOG_BYTES:
-            print(f"simpilot: the log will take up to {size_text(plan.bytes)} ({LESS_LOG} write less)",
+            print(f"simpilot: the log will take up to {size_text(plan.bytes)}; to write less: {LESS_LOG}",
                   file=sys.stderr)
     with progress.bar(duration, "real time" if args.realtime else "run") as line:
         out = run(task, pilot, n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,
@@ -40,9 +40,8 @@ def main(args: argparse.Namespace) -> int:
     print(f"{task.name}")
     print(f"  pilot {args.pilot}, {res.n_replicas} replica(s), {res.time_s:.2f} s at {1 / task.dt_s:g} Hz, "
           f"seed {args.seed}, disturbance {task.disturbance.kind}")
-    if res.status == "interrupted":
-        name = signal.Signals(res.stopped_by or signal.SIGINT).name
-        print(f"  interrupted ({name}) at t = {res.time_s:.2f} s")
+    if out.stopped_by is not None:
+        print(f"  interrupted ({signal.Signals(out.stopped_by).name}) at t = {res.time_s:.2f} s")
     lo, hi = out.window_s
     if out.scores:
         units = task.signals.units
@@ -59,4 +58,4 @@ def main(args: argparse.Namespace) -> int:
     print(f"wall time {out.wall_s:.2f} s ({rate:,.0f} replica-seconds per second)")
     if out.log_path is not None:
         print(f"log: {out.log_path} ({res.status}, {size_text(out.log_path.stat().st_size)})")
-    return 0 if res.status == "completed" else 128 + (res.stopped_by or signal.SIGINT)
+    return 0 if out.stopped_by is None else 128 + out.stopped_by

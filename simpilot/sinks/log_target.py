@@ -19,6 +19,7 @@ from ..errors import SimulationError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 PARTIAL_SUFFIX = ".partial"
+LOG_SUFFIX = ".mcap"
 
 
 def partial_of(path: Path) -> Path:
@@ -36,31 +37,23 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-def is_locked(path: Path) -> bool:
-    """True while a live run holds the lock of `path` (a ``.partial``)."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        return False
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)
-
-
 def _check_replaceable(path: Path) -> None:
-    """An existing target must be an MCAP this process may replace (immutable files refuse writes)."""
+    """An existing target must be an MCAP this process may write (read-only and immutable files are
+    refused now, not after the run)."""
+    if not os.access(path, os.W_OK):
+        raise SimulationError(f"{path}: cannot be replaced (read-only or immutable)")
     with open(path, "rb") as fh:
         if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise SimulationError(f"{path}: exists and is not an MCAP log; refusing to replace it")
-    if os.access(path, os.W_OK):
-        try:
-            open(path, "ab").close()
-        except PermissionError:
-            raise SimulationError(f"{path}: cannot be replaced (immutable or locked by the system)") from None
+
+
+def sync_folder(folder: Path) -> None:
+    """Make a rename in `folder` durable (a power loss keeps it)."""
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def place(source: Path, path: Path, own: Path | None = None) -> Path:
@@ -76,8 +69,10 @@ def place(source: Path, path: Path, own: Path | None = None) -> Path:
         except FileExistsError:
             continue
         except OSError as exc:
-            if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EXDEV) or target.exists():
+            if exc.errno not in (errno.EPERM, errno.ENOTSUP):
                 raise
+            if target.exists():
+                continue
             os.replace(source, target)  # a file system without hard links
         else:
             os.unlink(source)
@@ -97,13 +92,15 @@ class LogTarget:
         path = Path(path)
         if str(path) in ("", ".") or path.name in ("", ".", ".."):
             raise SimulationError(f"log path {str(path)!r} names no file")
-        if path.suffix == PARTIAL_SUFFIX:
-            raise SimulationError(f"{path}: a log name cannot end in {PARTIAL_SUFFIX} (that is an unfinished log)")
         if path.is_dir():
             raise SimulationError(f"{path}: is a directory; give a file name for the log")
         for source in inputs:
             if _same_file(path, source):
                 raise SimulationError(f"{path}: is an input of this run; give the log another name")
+        if path.suffix != LOG_SUFFIX:
+            raise SimulationError(f"{path}: a log's name ends in {LOG_SUFFIX}")
+        if path.exists() and not path.is_file():
+            raise SimulationError(f"{path}: exists and is not a regular file")
         blocking = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
         if blocking is not None:
             raise SimulationError(f"{path}: {blocking} is a file, not a folder")
@@ -115,7 +112,7 @@ class LogTarget:
             raise SimulationError(f"{path.parent}: the log folder is not writable")
         for i in range(10_000):
             candidate = _numbered(path, i)
-            if candidate.is_dir():
+            if candidate.is_dir() or (candidate.exists() and not candidate.is_file()):
                 continue
             if candidate.exists():
                 if not overwrite:
@@ -150,7 +147,10 @@ class LogTarget:
         if not same:
             os.close(fd)
             return cls._lock(path, overwrite)
-        os.ftruncate(fd, 0)
+        if os.fstat(fd).st_size:  # only with overwrite: a killed run's remains are not thrown away
+            os.close(fd)
+            raise SimulationError(f"{partial}: holds what a killed run logged; `simpilot recover {partial}` "
+                                  "finalises it, or remove it")
         return cls(path, fd, overwrite)
 
     def commit(self) -> Path:
@@ -158,10 +158,13 @@ class LogTarget:
         one if a log took the name meanwhile); returns where it went. The lock is held until it is
         there."""
         self.file.flush()
+        os.fsync(self.file.fileno())  # a log under its final name is on the disk whole
         try:
-            return self._move()
+            path = self._move()
         finally:
             self.file.close()
+        sync_folder(path.parent)
+        return path
 
     def _move(self) -> Path:
         if self.overwrite:
@@ -171,8 +174,13 @@ class LogTarget:
         return self.path
 
     def discard(self) -> None:
-        """Remove the unfinished log and release its name."""
+        """Remove the unfinished log, then release its name (unlinked under the lock: no other run can
+        have taken the name meanwhile)."""
         try:
-            self.file.close()
-        finally:
             self.partial.unlink(missing_ok=True)
+        finally:
+            self.file.close()
+
+    def release(self) -> None:
+        """Keep what is written (`simpilot recover` finalises it) and release the name."""
+        self.file.close()

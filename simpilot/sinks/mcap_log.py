@@ -19,6 +19,9 @@ reads record by record with CRC checks, so a killed run's ``.partial`` gives eve
 
 from __future__ import annotations
 
+import fcntl
+import os
+import tempfile
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +38,7 @@ from mcap_protobuf.schema import register_schema
 
 from ..blocks import Stream
 from ..errors import ConfigError, SimpilotError, SimulationError
-from .log_target import MCAP_MAGIC, PARTIAL_SUFFIX, LogTarget, is_locked, place
+from .log_target import MCAP_MAGIC, PARTIAL_SUFFIX, LogTarget, place, sync_folder
 
 _FD = descriptor_pb2.FieldDescriptorProto
 _CODE = {_FD.TYPE_DOUBLE: (1, "<f8", 8), _FD.TYPE_FIXED32: (5, "<u4", 4)}
@@ -141,7 +144,8 @@ class McapLog:
         self.every, self.replicas = every, replicas
         self._block_ticks = block_ticks
         self._writer = None
-        self._finished = False
+        self._finished = self._keep = False
+        self._last_tick = 0
         self._start_metadata: dict[str, str] = {}
 
     def start(self, stream: Stream) -> None:
@@ -172,6 +176,7 @@ class McapLog:
         self._sync(0)
 
     def record(self, k: int, signals: np.ndarray) -> None:
+        self._last_tick = k
         if k % self.every:
             return
         rows = signals if self._rows is None else signals[self._rows]
@@ -188,9 +193,12 @@ class McapLog:
             raise self._write_error(exc, k) from None
 
     def _write_error(self, exc: OSError, k: int) -> SimulationError:
+        """A write that failed (a full disk): the run stops, the complete chunks stay for `recover`."""
+        self._keep = True
         return SimulationError(
-            f"{self.partial}: {exc.strerror or exc} at t = {k * self.dt_s:.2f} s; the run was stopped and its "
-            "log removed (free space, or log less: --log-every N, --log-replicas A:B, --no-log)")
+            f"{self.partial}: {exc.strerror or exc} at t = {k * self.dt_s:.2f} s; the run was stopped, its "
+            f"complete chunks are kept (simpilot recover {self.partial}); free space, or log less "
+            "(--log-every N, --log-replicas A:B, --no-log)")
 
     def _write(self, channel: int, ticks: np.ndarray, data: bytes, size: int) -> None:
         try:
@@ -218,7 +226,7 @@ class McapLog:
                lateness_s: np.ndarray | None = None) -> Path:
         """Flush, write timing and the final metadata (the start's, `metadata`, status, n_ticks),
         finalise the MCAP and move it into place; returns its path."""
-        last = self._pending[-1][0] if self._pending else 0
+        last = self._last_tick
         self._flush()
         try:
             if lateness_s is not None and lateness_s.size:
@@ -233,9 +241,14 @@ class McapLog:
             meta = self._start_metadata | dict(metadata or {}) | {"status": status, "n_ticks": str(self.n_ticks)}
             self._writer.add_metadata(METADATA_NAME, meta)
             self._writer.finish()
-            self.path = self._target.commit()
         except OSError as exc:
             raise self._write_error(exc, last) from None
+        try:
+            self.path = self._target.commit()
+        except OSError as exc:
+            self._keep = True
+            raise SimulationError(f"{self.path}: the finished log could not be put in place ({exc.strerror}); "
+                                  f"it is kept whole as {self.partial}") from None
         self._finished = True
         return self.path
 
@@ -244,8 +257,11 @@ class McapLog:
         self._target.discard()
 
     def close(self) -> None:
-        """Abort a log that was not finished; nothing after `finish`."""
-        if not self._finished:
+        """Abort a log that was not finished (keep it, for `recover`, after a failed write); nothing after
+        `finish`."""
+        if self._keep:
+            self._target.release()
+        elif not self._finished:
             self.abort()
 
 
@@ -363,41 +379,51 @@ def read_log(path: str | Path) -> RunLog:
 
 
 def recover(partial: str | Path) -> tuple[Path, RunLog]:
-    """Finalise the complete chunks of an unfinished log as ``NAME`` (the next free name if taken),
-    status "recovered", and remove the ``.partial``. Refused while a run is still writing it."""
+    """Finalise what a killed run's ``NAME.partial`` holds as ``NAME`` (the next free name if taken),
+    status "recovered", its complete chunks rewritten into a finalised MCAP (one that was already
+    finalised, killed before its rename, is moved into place as it is); the ``.partial`` is removed.
+    Its lock is held throughout: refused while a run is writing it."""
     partial = Path(partial)
+    if partial.suffix != PARTIAL_SUFFIX:
+        raise SimpilotError(f"{partial}: recover takes the NAME.mcap.partial an unfinished run left")
     if not partial.is_file():
         raise SimpilotError(f"{partial}: no such log")
-    if is_locked(partial):
-        raise SimpilotError(f"{partial}: a simpilot run is still writing this log")
-    rec = _read_records(partial)
-    if not rec.metadata:
-        raise SimpilotError(f"{partial}: nothing to recover (no '{METADATA_NAME}' metadata: "
-                            f"the run was killed before its first tick, or this is not a simpilot log)")
-    if rec.finished and rec.metadata.get("status") != "running":
-        raise SimpilotError(f"{partial}: already a finalised log (status {rec.metadata.get('status')})")
-    name = partial.name.removesuffix(PARTIAL_SUFFIX)
-    final = partial.with_name(name if name != partial.name else name + ".mcap")
-    scratch = final.with_name(final.name + ".recovering")
-    try:
-        with open(scratch, "xb") as fh:
-            writer = Writer(fh, compression=CompressionType.LZ4)
-            writer.start(profile="", library="simpilot")
-            schema_ids = {i: writer.register_schema(s.name, s.encoding, s.data) for i, s in rec.schemas.items()}
-            channel_ids = {i: writer.register_channel(c.topic, c.message_encoding, schema_ids[c.schema_id],
-                                                      c.metadata) for i, c in rec.channels.items()}
-            for m in rec.messages:
-                writer.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
-            n_ticks = sum(rec.channels[m.channel_id].topic == SIGNALS_TOPIC for m in rec.messages)
-            writer.add_metadata(METADATA_NAME, rec.metadata | {
-                "status": "recovered", "n_ticks": str(n_ticks), "recovered_from": partial.name,
-                "recovered_cut": rec.cut or "none"})
-            writer.finish()
-        path = place(scratch, final, own=partial)
-    except FileExistsError:
-        raise SimpilotError(f"{scratch}: exists (another recover of this log?)") from None
-    except BaseException:
-        scratch.unlink(missing_ok=True)
-        raise
-    partial.unlink()
+    final = partial.with_name(partial.name.removesuffix(PARTIAL_SUFFIX))
+    with open(partial, "rb") as held:
+        try:
+            fcntl.flock(held.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise SimpilotError(f"{partial}: a simpilot run is still writing this log") from None
+        if os.fstat(held.fileno()).st_size == 0:
+            raise SimpilotError(f"{partial}: empty (its run was killed before its first tick); remove it")
+        rec = _read_records(partial)
+        if not rec.metadata:
+            raise SimpilotError(f"{partial}: nothing to recover (no '{METADATA_NAME}' metadata: not a simpilot log)")
+        if rec.finished and rec.metadata.get("status") != "running":
+            path = place(partial, final, own=partial)  # finalised, killed before its rename
+            return path, read_log(path)
+        fd, scratch = tempfile.mkstemp(prefix=final.name + ".", suffix=".recovering", dir=partial.parent)
+        scratch = Path(scratch)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                writer = Writer(fh, compression=CompressionType.LZ4)
+                writer.start(profile="", library="simpilot")
+                schema_ids = {i: writer.register_schema(s.name, s.encoding, s.data) for i, s in rec.schemas.items()}
+                channel_ids = {i: writer.register_channel(c.topic, c.message_encoding, schema_ids[c.schema_id],
+                                                          c.metadata) for i, c in rec.channels.items()}
+                for m in rec.messages:
+                    writer.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+                n_ticks = sum(rec.channels[m.channel_id].topic == SIGNALS_TOPIC for m in rec.messages)
+                writer.add_metadata(METADATA_NAME, rec.metadata | {
+                    "status": "recovered", "n_ticks": str(n_ticks), "recovered_from": partial.name,
+                    "recovered_cut": rec.cut or "none"})
+                writer.finish()
+                fh.flush()
+                os.fsync(fh.fileno())
+            path = place(scratch, final, own=partial)
+        except BaseException:
+            scratch.unlink(missing_ok=True)
+            raise
+        partial.unlink()
+    sync_folder(path.parent)
     return path, read_log(path)
