@@ -13,9 +13,10 @@ tick k (t_k = k dt):
 
 Headless runs go as fast as possible; real-time runs wait for each tick's wall-clock deadline
 t0 + k dt and record how late every tick started. Every simulated second the displays, controls
-and sink signals are checked for divergence (and `progress(k, lateness so far)` told). Ctrl-C (SIGINT) or SIGTERM
-ends the run after the current tick, so logs are always finalised at a tick boundary. BLAS runs on one thread: the loop's products are
-small, and a second thread only adds contention.
+and sink signals are checked for divergence (and `progress(k, lateness so far)` is told). Ctrl-C
+(SIGINT) or SIGTERM ends the run after the current tick, so logs are always finalised at a tick
+boundary. BLAS runs on one thread: the loop's products are small, and a second thread only adds
+contention.
 """
 
 from __future__ import annotations

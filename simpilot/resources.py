@@ -100,15 +100,15 @@ def bytes_per_replica(loop: Loop) -> float:
     return max(peaks[1] - peaks[0], 0) / (TRIAL_REPLICAS[1] - TRIAL_REPLICAS[0])
 
 
-def check_memory(loop: Loop, n_replicas: int, extra_bytes: float = 0.0) -> None:
+def check_memory(loop: Loop, n_replicas: int) -> None:
     """Refuse a batch whose measured memory exceeds what is available."""
     if n_replicas < MEASURED_FROM_REPLICAS:
         return
     per = bytes_per_replica(loop) * MEMORY_MARGIN
-    need = per * n_replicas + extra_bytes
+    need = per * n_replicas
     free = available_memory_bytes()
     if need > free:
-        fit = max(1, math.floor((free - extra_bytes) / per)) if per else n_replicas
+        fit = max(1, math.floor(free / per))
         raise SimulationError(
             f"{n_replicas} replicas need about {size_text(need)} of memory ({size_text(per)} each), and "
             f"{size_text(free)} is available; run at most ~{fit} replicas at once (split the batch over several seeds)")

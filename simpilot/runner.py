@@ -105,10 +105,11 @@ def log_plan(task: Task, n_replicas: int, duration_s: float, log: LogRequest) ->
 
 def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.SeedSequence = 0,
         duration_s: float | None = None, realtime: bool = False, log_path: LogRequest | str | Path | None = None,
-        progress: Callable[[int, np.ndarray | None], None] | None = None, memory_share: int = 1) -> RunOutcome:
+        progress: Callable[[int, np.ndarray | None], None] | None = None, memory_checked: bool = False) -> RunOutcome:
     """One run with its scores and (`log_path`) its log. What it needs is checked before the first tick:
-    the log's size against the disk, the memory of `n_replicas` x `memory_share` (batches running at
-    once) against what is available, the log's name (reserved, locked, never an input file)."""
+    the log's size against the disk, the memory of `n_replicas` against what is available (unless
+    `memory_checked`: a batch's chunks, checked together), the log's name (reserved, locked, never an
+    input file)."""
     duration = task.duration_s if duration_s is None else duration_s
     if not duration > task.run_in_s:
         raise SimulationError(
@@ -123,7 +124,8 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     # cannot cut the finalisation); one that came before the first tick leaves the run empty
     with stopping_on_signals(loop) as arrived:
         try:
-            check_memory(loop, n_replicas * memory_share)
+            if not memory_checked:
+                check_memory(loop, n_replicas)
             if request is not None:
                 log_plan(task, n_replicas, duration, request).check(request.path)
                 sinks = (scores, McapLog(
@@ -146,30 +148,21 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall, stopped)
 
 
-#: replica-seconds done by every chunk of a parallel batch (a shared multiprocessing.Value)
-_done = None
-
-
-def _share_progress(done) -> None:
-    global _done
-    _done = done
-
-
-def _init_worker(done) -> None:
+def _init_worker() -> None:
     """A worker process: Ctrl-C is its parent's to handle (it ends the workers), SIGTERM kills it."""
-    _share_progress(done)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     loop_module.HANDLE_SIGNALS = False
 
 
-def _counter(n_replicas: int, dt_s: float, then: Callable[[], None] | None = None):
-    """A loop progress callback adding this chunk's replica-seconds to the shared counter."""
+def _counter(done, n_replicas: int, dt_s: float, then: Callable[[], None] | None = None):
+    """A loop progress callback adding this chunk's replica-seconds to `done` (a multiprocessing.Value
+    every chunk of the batch shares)."""
     last = [0]
 
     def update(k: int, _lateness) -> None:
-        with _done.get_lock():
-            _done.value += (k - last[0]) * dt_s * n_replicas
+        with done.get_lock():
+            done.value += (k - last[0]) * dt_s * n_replicas
         last[0] = k
         if then is not None:
             then()
@@ -181,7 +174,7 @@ def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.See
                   duration_s: float, chunks: int, progress=None) -> dict[str, np.ndarray]:
     with noise.drawn_inline() if chunks > 1 else contextlib.nullcontext():  # every core runs a chunk
         out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s, progress=progress,
-                  memory_share=chunks)
+                  memory_checked=True)
     if out.stopped_by is not None:  # the batch ends as interrupted
         raise Interrupted(out.stopped_by)
     return out.scores
@@ -191,10 +184,10 @@ def _worker(conn, task: Task, pilot: Pilot, n_replicas: int, seed: np.random.See
             chunks: int, done) -> None:
     """A chunk in a forked process (the blocks as they were at the fork): sends ("scores", scores) or
     ("error", a SimpilotError)."""
-    _init_worker(done)
+    _init_worker()
     try:
         result = ("scores", _chunk_scores(task, pilot, n_replicas, seed, duration_s, chunks,
-                                          _counter(n_replicas, task.dt_s)))
+                                          _counter(done, n_replicas, task.dt_s)))
     except SimpilotError as exc:
         result = ("error", exc)
     except BaseException as exc:  # noqa: BLE001 (reported in the parent as one line)
@@ -236,6 +229,7 @@ def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration
     or failed batch leaves no worker running."""
     t0 = time.perf_counter()
     chunks = max(1, min(chunks, n_replicas))
+    check_memory(Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s), n_replicas)
     with progress.bar(n_replicas * duration_s, desc, unit="replica-s") as line:
         if chunks == 1:
             scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s, 1,
@@ -245,7 +239,6 @@ def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration
         seeds = np.random.SeedSequence(seed).spawn(chunks)
         context = multiprocessing.get_context("fork")
         done = context.Value("d", 0.0)
-        _share_progress(done)
 
         workers: list = []
 
@@ -263,7 +256,7 @@ def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration
                 send.close()
                 workers.append((proc, receive))
             first = _chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, chunks,
-                                  _counter(sizes[0], task.dt_s, show))
+                                  _counter(done, sizes[0], task.dt_s, show))
             parts = [first] + _collect(workers, show)
         finally:
             for proc, _ in workers:

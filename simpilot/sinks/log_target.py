@@ -90,7 +90,7 @@ class LogTarget:
     @classmethod
     def reserve(cls, path: str | Path, *, overwrite: bool = False, inputs: tuple[Path, ...] = ()) -> "LogTarget":
         path = Path(path)
-        if str(path) in ("", ".") or path.name in ("", ".", ".."):
+        if path.name in ("", ".", ".."):
             raise SimulationError(f"log path {str(path)!r} names no file")
         if path.is_dir():
             raise SimulationError(f"{path}: is a directory; give a file name for the log")
