@@ -41,6 +41,7 @@ class Vehicle(Protocol):
     operating point it starts at (its own trim holds the rest, e.g. throttle by a speed law)."""
 
     name: str
+    linear: bool                           # it is its own design model (its loop's statistics are exact)
     input_signals: tuple[Signal, ...]      # the controls `advance` takes, in this order
     exogenous_signals: tuple[Signal, ...]  # the disturbance signals it takes (w), in this order
     output_signals: tuple[Signal, ...]     # everything `outputs` can give
@@ -65,6 +66,16 @@ class Vehicle(Protocol):
     def parameters(self) -> dict: ...
 
     def close(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A body a vehicle moves, for 3-D viewing: six of its output signals give its position in a local
+    north-east-down frame and its attitude (3-2-1 Euler angles of its forward-right-down body axes).
+    A vehicle that moves bodies lists them as `poses` (a tuple of Pose; absent means none)."""
+
+    frame: str  # "pursuer", "target"
+    signals: tuple[str, str, str, str, str, str]  # north_ft, east_ft, down_ft, roll_deg, pitch_deg, yaw_deg
 
 
 class Disturbance(Protocol):

@@ -91,7 +91,8 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
     decay = None if pred is None else pred.slowest_decay_per_s
     if run_in_s is None:
         run_in_s = task.run_in_s
-        if decay is not None:
+        # a nonlinear vehicle flies the task's run: its long-run motion is not the linear loop's
+        if decay is not None and task.make_vehicle().linear:
             run_in_s = max(run_in_s, np.log(1 / RUN_IN_VARIANCE_FRACTION) / (2 * decay))
         run_in_s = float(np.ceil(run_in_s / task.dt_s) * task.dt_s)
     window = task.measurement_s if window_s is None else window_s

@@ -102,8 +102,10 @@ class DesignPlant:
             rows[control.name] = (np.zeros(nd + nv), feed)
         self._source_rows = rows
         control_names = {c.name for c in signals.controls}
+        # a nonlinear vehicle's outputs that its linear model leaves out (3-D poses) have no row
         self.linear_signals = tuple(s.name for s in signals.signals
-                                    if s.name not in control_names and signals.is_linear(s.name))
+                                    if s.name not in control_names and signals.is_linear(s.name)
+                                    and all(t in rows for t in signals.linear_terms(s.name)))
         C, D = [], []
         for name in self.linear_signals:
             over_states, over_controls = self._row(name)

@@ -30,7 +30,7 @@ from .sinks.mcap_log import McapLog
 from .sinks.scores import ScoreAccumulator
 from .task import Task
 
-_PACKAGES = ("numpy", "scipy", "mcap", "mcap-protobuf-support", "protobuf")
+_PACKAGES = ("numpy", "scipy", "mcap", "mcap-protobuf-support", "protobuf", "foxglove-schemas-protobuf")
 #: how the run's generator is split among the blocks
 RNG = "numpy.random.default_rng(seed).spawn(3) -> (disturbance, pilot, vehicle)"
 
@@ -132,6 +132,7 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
                 log_plan(task, n_replicas, duration, request).check(request.path)
                 sinks = (scores, McapLog(
                     request.path, overwrite=request.overwrite, every=request.every, replicas=request.replicas,
+                    poses=getattr(loop.vehicle, "poses", ()),
                     inputs=(task.path, task.vehicle_path, task.disturbance.filter_path),
                     metadata=lambda: run_metadata(task, loop, seed, n_replicas, duration)))
             t0 = time.perf_counter()

@@ -20,7 +20,8 @@ from simpilot.signals import Signal
 from simpilot.task import load_task
 from tests.conftest import ROOT, SMALL, TASK, designed
 
-TASKS = {"f14": TASK, "small": SMALL, "gust": ROOT / "tests" / "data" / "gust_task.toml"}  # gust: an exogenous input
+TASKS = {"f14": TASK, "small": SMALL, "gust": ROOT / "tests" / "data" / "gust_task.toml",  # gust: an exogenous input
+         "a4": ROOT / "tasks" / "a4_windup_turn.toml"}  # a nonlinear (JSBSim) vehicle
 TICKS = 60
 _LOADED = {name: load_task(path) for name, path in TASKS.items()}
 #: (task, pilot) for every pilot each task defines
@@ -57,7 +58,10 @@ def test_vehicles_follow_the_protocol(any_task):
     names_of(vehicle.exogenous_signals)
     model = vehicle.design_model()
     assert isinstance(model, VehicleModel) and model.system.input_names[:model.n_controls] == inputs
-    assert model.system.output_names == outputs
+    # its design model gives every output but the 3-D poses of a nonlinear vehicle, in order
+    posed = {n for pose in getattr(vehicle, "poses", ()) for n in pose.signals}
+    assert set(posed) <= set(outputs) and (not posed or not vehicle.linear)
+    assert model.system.output_names == [n for n in outputs if n not in posed]
     a, b = run_vehicle(vehicle, 3, 4), run_vehicle(vehicle, 3, 4)
     assert a.shape == (TICKS, 4, len(outputs)) and np.array_equal(a, b)  # reset again: the same run
     assert run_vehicle(vehicle, 3, 1).shape == (TICKS, 1, len(outputs))

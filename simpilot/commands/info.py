@@ -1,8 +1,9 @@
-"""`simpilot info FILE`: summarise a task or a linear-model file, eigenvalues beside the printed ones."""
+"""`simpilot info FILE`: summarise a task, a linear-model or a JSBSim file, eigenvalues beside the printed ones."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -12,7 +13,15 @@ from ..errors import SimpilotError
 from ..linear.model_file import ModelFile, load_model_file, match_eigenvalues
 from ..pilots import PILOTS
 from ..data import resolve
+from ..linear.modes import name_modes
 from ..task import Task, load_task
+from ..vehicles.jsbsim import JsbsimVehicle, load_jsbsim_vehicle
+from ..vehicles.jsbsim.linearise import compare_fglinearization
+
+#: the F-14 model's trim airspeed (Table B.1: U = 686 ft/s), to scale its modes
+F14_AIRSPEED_FT_S = 686.0
+#: the loop tick an aircraft file alone is shown at
+JSBSIM_INFO_DT_S = 0.01
 
 
 def print_model(mf: ModelFile) -> None:
@@ -37,6 +46,57 @@ def print_model(mf: ModelFile) -> None:
     for c, p in zip(comp, printed):
         err = f"rel {abs(c - p) / abs(p):.1e}" if abs(p) > 0.01 else f"abs {abs(c - p):.1e}"
         print(f"    {c.real:12.5g} {c.imag:+12.5g}j  {p.real:12.5g} {p.imag:+12.5g}j  {err}")
+
+
+def _mode_rows(modes: list[tuple[complex, str]]) -> dict[str, list[complex]]:
+    """Eigenvalues by mode name (upper half-plane only for complex pairs), in order of first appearance."""
+    rows: dict[str, list[complex]] = {}
+    for s, name in modes:
+        if s.imag >= 0:
+            rows.setdefault(name, []).append(s)
+    return rows
+
+
+def print_jsbsim(vehicle: JsbsimVehicle) -> None:
+    """The trimmed condition, the design model's modes beside the F-14 model's (Fig C.3), and JSBSim's own
+    FGLinearization beside these finite differences where it works (straight and level)."""
+    spec, t = vehicle.spec, vehicle.trim
+    c = spec.condition
+    print(f"{spec.name}\n  source: {spec.source}\n  file: {spec.path}")
+    print(f"  JSBSim aircraft {spec.aircraft}, FDM at {1 / vehicle.fdm_dt_s:g} Hz ({spec.substeps} step(s) per tick)")
+    print(f"  condition: {c.altitude_ft:g} ft, {c.calibrated_airspeed_kt:g} KCAS ({t.true_airspeed_ft_s:.1f} ft/s true), "
+          f"{c.load_factor:g} g {'left' if c.direction < 0 else 'right'} turn, bank {np.degrees(c.bank_rad):.2f} deg, "
+          f"turn rate {t.turn_rate_rad_s:.4f} rad/s")
+    print(f"  trim: {t.method}\n    residual {t.residual:.1e}, nz {t.nz_g:.3f} g, alpha {t.alpha_deg:.2f} deg, "
+          f"beta {t.beta_deg:.3f} deg; commands " + ", ".join(f"{k.split('/')[-1]} {v:.4f}" for k, v in t.commands.items()))
+    p = vehicle.target.parameters()
+    print("  target: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in p.items()
+                                   if not isinstance(v, dict)))
+    print(f"  reticle at mu {np.degrees(vehicle.reticle_rad[0]):.3f} deg, lambda {np.degrees(vehicle.reticle_rad[1]):.3f} deg "
+          "(where the target sits at trim)")
+    model = vehicle.design_model().system
+    print(f"  design model (linearised about the trimmed turn): {len(model.states)} states "
+          f"({', '.join(model.state_names)}), inputs {', '.join(model.input_names)}")
+    ours = _mode_rows(name_modes(model, t.true_airspeed_ft_s))
+    f14_file = load_model_file(resolve(Path("aircraft/f14_tracking.toml")))
+    f14 = name_modes(f14_file.model, F14_AIRSPEED_FT_S)
+    rebuilt, printed = match_eigenvalues(np.array([s for s, _ in f14]), f14_file.reference_eigenvalues)
+    printed_of = {complex(r): complex(q) for r, q in zip(rebuilt, printed)}
+    theirs = _mode_rows([(printed_of[s], name) for s, name in f14])
+    print("  modes (names from the eigenvectors, a heuristic: simpilot/linear/modes.py), upper half-plane:")
+    print(f"    {'mode':<34} {spec.aircraft + ' (JSBSim, linearised)':>30}   {'F-14 (Fig C.3, printed)':>30}")
+    for name in [*ours, *(n for n in theirs if n not in ours)]:
+        a, b = ours.get(name, []), theirs.get(name, [])
+        for i in range(max(len(a), len(b))):
+            left = f"{a[i].real:10.4g} {a[i].imag:+10.4g}j" if i < len(a) else ""
+            right = f"{b[i].real:10.4g} {b[i].imag:+10.4g}j" if i < len(b) else ""
+            print(f"    {name if i == 0 else '':<34} {left:>30}   {right:>30}")
+    fgl, fd = compare_fglinearization(vehicle)
+    matched, reference = match_eigenvalues(fd, fgl)
+    print("  straight and level at the same altitude and airspeed: JSBSim FGLinearization vs simpilot's finite "
+          "differences of the same FDM (speed law off):")
+    for x, y in zip(matched, reference):
+        print(f"    {y.real:12.5g} {y.imag:+12.5g}j  {x.real:12.5g} {x.imag:+12.5g}j  |diff| {abs(x - y):.1e}")
 
 
 def print_task(task: Task) -> None:
@@ -66,7 +126,11 @@ def print_task(task: Task) -> None:
         print("  variants (--variant NAME):")
         for name, description in task.variants:
             print(f"    {name:<30} {description}")
-    print_model(load_model_file(task.vehicle_path))
+    vehicle = task.make_vehicle()
+    if isinstance(vehicle, JsbsimVehicle):
+        print_jsbsim(vehicle)
+    else:
+        print_model(load_model_file(task.vehicle_path))
     print_model(task.filter_file)
 
 
@@ -77,6 +141,8 @@ def main(args: argparse.Namespace) -> int:
         print_task(load_task(path))
     elif root.has("model"):
         print_model(load_model_file(path, has_noise=True))
+    elif root.has("jsbsim"):
+        print_jsbsim(load_jsbsim_vehicle(path, JSBSIM_INFO_DT_S))
     else:
-        raise SimpilotError(f"{path}: neither a task ([task]) nor a linear-model ([model]) file")
+        raise SimpilotError(f"{path}: neither a task ([task]), a linear-model ([model]) nor a JSBSim ([jsbsim]) file")
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..data import resolve
+from ..errors import SimulationError
 from ..montecarlo import montecarlo
 from ..task import load_task
 
@@ -25,8 +26,16 @@ def main(args: argparse.Namespace) -> int:
           "discrete = exact statistics of the simulated loop with this disturbance")
     for name in args.pilot or ["ocm"]:
         task.check_pilot(name)  # every pilot refused before the first one runs
+    diverged = []
     for name in args.pilot or ["ocm"]:
-        rep = montecarlo(task, name, args.replicas, args.seed, args.run_in, args.window, args.chunks)
+        try:
+            rep = montecarlo(task, name, args.replicas, args.seed, args.run_in, args.window, args.chunks)
+        except SimulationError as exc:  # a pilot the flown vehicle throws off is a result, not the end of the check
+            if len(args.pilot or ["ocm"]) == 1:
+                raise
+            print(f"\n  Monte Carlo: pilot {name}: did not finish: {exc}")
+            diverged.append(name)
+            continue
         reports.append(rep)
         decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
         print(f"\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
@@ -51,7 +60,7 @@ def main(args: argparse.Namespace) -> int:
         for i, c in enumerate(reports[0].checks):
             cells = [f"{r.checks[i].mc:.4g} [{r.checks[i].mc_low:.4g}, {r.checks[i].mc_high:.4g}]" for r in reports]
             print(f"  {c.name:<14} " + " ".join(f"{x:>28}" for x in cells))
-    if disagree:
-        print(f"\n  disagrees with its prediction: {', '.join(disagree)}")
+    if disagree or diverged:
+        print(f"\n  disagrees with its prediction: {', '.join(disagree + [f'{p} (did not finish)' for p in diverged])}")
         return EXIT_DISAGREES
     return 0

@@ -4,10 +4,12 @@ Topic ``/simpilot/signals`` carries one ``simpilot.Signals`` message per tick (l
 sim time in ns): time_s (double, field 1), replica (repeated fixed32: 0 .. n-1, field 2),
 then every signal of the task as a repeated double with one value per replica (fields 3, 4,
 ...). One message per tick whatever the number of replicas keeps logging cheap for batches.
-Real-time runs add ``/simpilot/timing`` (lateness of each tick). A metadata record
-``simpilot.run`` holds the task, vehicle and disturbance-filter files, seed, dt, versions, signal
-units, every block's parameters (what it derived or drew, e.g. the sines' phases) and the run status:
-written at the start (status "running") and again, complete, at the end; the last one holds.
+Real-time runs add ``/simpilot/timing`` (lateness of each tick); a vehicle's poses (`McapLog`'s
+`poses`) add ``/simpilot/poses``, foxglove.FrameTransform messages at the same times (the `poses`
+module gives their frames). A metadata record ``simpilot.run`` holds the task, vehicle and
+disturbance-filter files, seed, dt, versions, signal units, every block's parameters (what it derived
+or drew, e.g. the sines' phases) and the run status: written at the start (status "running") and
+again, complete, at the end; the last one holds.
 
 The writer encodes blocks of messages at once with numpy: every field is always present
 and fixed-size for a given replica count (packed repeated fields), which is valid protobuf
@@ -28,6 +30,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -36,9 +39,10 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import register_schema
 
-from ..blocks import Stream
+from ..blocks import Pose, Stream
 from ..errors import ConfigError, SimpilotError, SimulationError
 from .log_target import MCAP_MAGIC, PARTIAL_SUFFIX, LogTarget, place, sync_folder
+from .poses import POSES_TOPIC, WORLD_FRAME, FrameTransforms
 
 _FD = descriptor_pb2.FieldDescriptorProto
 _CODE = {_FD.TYPE_DOUBLE: (1, "<f8", 8), _FD.TYPE_FIXED32: (5, "<u4", 4)}
@@ -99,6 +103,11 @@ def _layout(fields: list[Field], count: int) -> tuple[np.dtype, np.ndarray]:
     return dtype, template
 
 
+def _split(data: bytes, size: int, n: int) -> list[bytes]:
+    """The `n` messages of `size` bytes an `_encode` gave."""
+    return [data[i * size:(i + 1) * size] for i in range(n)]
+
+
 def _encode(fields: list[Field], count: int, columns: dict[str, np.ndarray]) -> tuple[bytes, int, int]:
     """Many messages at once: columns[name] has one row per message. Returns bytes, size, n."""
     dtype, template = _layout(fields, count)
@@ -128,8 +137,9 @@ def message_bytes(n_signals: int, n_replicas: int) -> int:
 
 class McapLog:
     """Loop sink writing every signal of the logged replicas (`replicas`, default all) at every
-    `every`-th tick. The name is reserved when the sink is made (`LogTarget`: checked, locked, the next
-    free name unless `overwrite`); `start` writes the run's metadata (`metadata()`, status "running")
+    `every`-th tick, with the vehicle's `poses` for the first `poses.MAX_POSE_REPLICAS` of them. The
+    name is reserved when the sink is made (`LogTarget`: checked, locked, the next free name unless
+    `overwrite`); `start` writes the run's metadata (`metadata()`, status "running")
     so that a killed run's log can be recovered; `finish` writes the final status and moves the
     finalised log into place; `abort` (or `close` before `finish`) removes it."""
 
@@ -137,11 +147,11 @@ class McapLog:
 
     def __init__(self, path: str | Path, *, overwrite: bool = False, inputs: tuple[Path, ...] = (),
                  metadata: Callable[[], dict[str, str]] | None = None, every: int = 1,
-                 replicas: slice | None = None, block_ticks: int = 100):
+                 replicas: slice | None = None, block_ticks: int = 100, poses: tuple[Pose, ...] = ()):
         self._target = LogTarget.reserve(path, overwrite=overwrite, inputs=inputs)
         self.path, self.partial = self._target.path, self._target.partial
         self._metadata = metadata or dict
-        self.every, self.replicas = every, replicas
+        self.every, self.replicas, self.poses = every, replicas, poses
         self._block_ticks = block_ticks
         self._writer = None
         self._finished = self._keep = False
@@ -158,6 +168,7 @@ class McapLog:
         self.n_logged = rows.size
         self._fields = _signal_fields(stream.names)
         self._replica_ids = rows.astype(np.uint32)
+        self._transforms = FrameTransforms(self.poses, stream.names, rows) if self.poses else None
         self.signal_names = stream.names
         self._pending: list[tuple[int, np.ndarray]] = []
         self.n_ticks = 0
@@ -169,6 +180,14 @@ class McapLog:
             schema_id=register_schema(self._writer, _message_class("Signals", self._fields)),
             metadata={"values_per_field": str(rows.size), "repeated_fields": "one value per logged replica"},
         )
+        if self._transforms is not None:
+            self._pose_channel = self._writer.register_channel(
+                topic=POSES_TOPIC, message_encoding=MessageEncoding.Protobuf,
+                schema_id=register_schema(self._writer, FrameTransform),
+                metadata={"parent_frame": WORLD_FRAME, "world_axes": "x north, y west, z up (ft)",
+                          "child_frames": " ".join(self._transforms.child_frames),
+                          "body_axes": "x forward, y left, z up"},
+            )
         self._start_metadata = dict(self._metadata())
         self._start_metadata.update(log_every_ticks=str(self.every), logged_replicas=_span(self.replicas),
                                     status="running")
@@ -200,12 +219,15 @@ class McapLog:
             f"complete chunks are kept (simpilot recover {self.partial}); free space, or log less "
             "(--log-every N, --log-replicas A:B, --no-log)")
 
-    def _write(self, channel: int, ticks: np.ndarray, data: bytes, size: int) -> None:
+    def _time_ns(self, ticks: np.ndarray) -> list[int]:
+        """The sim time of each tick in ns: every message's log and publish time."""
+        return [int(round(k * self.dt_s * 1e9)) for k in ticks.tolist()]
+
+    def _write(self, channels: list[int], ticks: np.ndarray, payloads: list[bytes]) -> None:
+        """Messages on `channels` at `ticks` (one each), stamped with the tick's time."""
         try:
-            for i, k in enumerate(ticks.tolist()):
-                t_ns = int(round(k * self.dt_s * 1e9))
-                self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns,
-                                         data=data[i * size:(i + 1) * size])
+            for channel, t_ns, data in zip(channels, self._time_ns(ticks), payloads):
+                self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns, data=data)
         except OSError as exc:
             raise self._write_error(exc, int(ticks[-1])) from None
 
@@ -217,8 +239,15 @@ class McapLog:
         columns = {"time_s": ticks * self.dt_s,
                    "replica": np.broadcast_to(self._replica_ids, (len(ticks), self.n_logged))}
         columns.update({name: values[:, j] for j, name in enumerate(self.signal_names)})
-        data, size, _ = _encode(self._fields, self.n_logged, columns)
-        self._write(self._channel, ticks, data, size)
+        data, size, n = _encode(self._fields, self.n_logged, columns)
+        signals = _split(data, size, n)
+        if self._transforms is None:
+            self._write([self._channel] * n, ticks, signals)
+        else:  # each tick's poses right after its signals: the log stays in time order
+            per = len(self._transforms.child_frames)
+            poses = self._transforms.encode(self._time_ns(ticks), values)
+            self._write([self._channel, *[self._pose_channel] * per] * n, np.repeat(ticks, 1 + per),
+                        [m for i, s in enumerate(signals) for m in (s, *poses[i * per:(i + 1) * per])])
         self.n_ticks += len(ticks)
         self._pending.clear()
 
@@ -236,8 +265,8 @@ class McapLog:
                     schema_id=register_schema(self._writer, _message_class("Timing", fields)),
                 )
                 ticks = np.arange(lateness_s.size)
-                data, size, _ = _encode(fields, 1, {"time_s": ticks * self.dt_s, "lateness_s": lateness_s})
-                self._write(channel, ticks, data, size)
+                data, size, n = _encode(fields, 1, {"time_s": ticks * self.dt_s, "lateness_s": lateness_s})
+                self._write([channel] * n, ticks, _split(data, size, n))
             meta = self._start_metadata | dict(metadata or {}) | {"status": status, "n_ticks": str(self.n_ticks)}
             self._writer.add_metadata(METADATA_NAME, meta)
             self._writer.finish()

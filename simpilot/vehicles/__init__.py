@@ -8,10 +8,12 @@ from pathlib import Path
 from ..blocks import Vehicle
 from ..config import read_toml
 from ..errors import ConfigError
+from .jsbsim import JsbsimVehicle, load_jsbsim_vehicle
 from .linear import LinearVehicle, load_linear_vehicle
 
 #: vehicle kinds: the table that marks a vehicle file of that kind -> the loader of its block
-KINDS = {"model": load_linear_vehicle}  # a linear-model file (`linear.model_file`)
+KINDS = {"model": load_linear_vehicle,    # a linear-model file (`linear.model_file`)
+         "jsbsim": load_jsbsim_vehicle}   # a JSBSim pursuit (`vehicles.jsbsim.reading`)
 
 
 def load_vehicle(path: str | Path, dt: float) -> Vehicle:
@@ -26,4 +28,4 @@ def load_vehicle(path: str | Path, dt: float) -> Vehicle:
     return KINDS[kinds[0]](path, dt)
 
 
-__all__ = ["KINDS", "LinearVehicle", "load_vehicle"]
+__all__ = ["KINDS", "JsbsimVehicle", "LinearVehicle", "load_vehicle"]

@@ -20,6 +20,8 @@ class LinearVehicle:
     inputs w held over each tick. Every replica starts at the operating point (x = 0); a state
     beyond the divergence limit stops the run (checked every simulated second)."""
 
+    linear = True
+
     def __init__(self, name: str, model: VehicleModel, dt: float, source: str = "", bases: tuple[Path, ...] = ()):
         self.name, self.dt, self.source = name, dt, source
         self.bases = bases  # the files the model file extends: their text goes into the log with it

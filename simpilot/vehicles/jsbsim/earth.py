@@ -1,0 +1,83 @@
+"""Positions and frames on JSBSim's earth (WGS84): geodetic <-> ECEF, local north-east-down frames.
+
+JSBSim integrates on a round, rotating earth; the pursuit's geometry is formed in ECEF so that two
+aircraft 800 ft apart see each other exactly, wherever on the circle they are (over a 5,000 ft turn
+radius a flat-earth frame would misplace the target by ~2 ft vertically, 0.15 deg at 800 ft).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+FT_PER_M = 1.0 / 0.3048
+#: WGS84 semi-major axis (ft) and first eccentricity squared
+A_FT = 6378137.0 * FT_PER_M
+E2 = 6.69437999014e-3
+
+
+def ecef_ft(lat_rad, lon_rad, h_ft) -> np.ndarray:
+    """ECEF position (ft) of geodetic latitude, longitude and height above the ellipsoid; (..., 3)."""
+    lat, lon, h = np.asarray(lat_rad, float), np.asarray(lon_rad, float), np.asarray(h_ft, float)
+    n = A_FT / np.sqrt(1.0 - E2 * np.sin(lat) ** 2)
+    return np.stack([(n + h) * np.cos(lat) * np.cos(lon), (n + h) * np.cos(lat) * np.sin(lon),
+                     (n * (1.0 - E2) + h) * np.sin(lat)], axis=-1)
+
+
+def ned_from_ecef(lat_rad, lon_rad) -> np.ndarray:
+    """The rotation taking ECEF components to the local north-east-down frame at (lat, lon); (..., 3, 3)."""
+    lat, lon = np.asarray(lat_rad, float), np.asarray(lon_rad, float)
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    m = np.empty(lat.shape + (3, 3))
+    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = -sl * co, -sl * so, cl
+    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = -so, co, 0.0
+    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = -cl * co, -cl * so, -sl
+    return m
+
+
+def radii_ft(lat_rad: float) -> tuple[float, float]:
+    """Meridian and prime-vertical radii of curvature (ft) at a latitude: d(north) = R_M d(lat),
+    d(east) = R_N cos(lat) d(lon) on the ellipsoid."""
+    s2 = np.sin(lat_rad) ** 2
+    return A_FT * (1 - E2) / (1 - E2 * s2) ** 1.5, A_FT / np.sqrt(1 - E2 * s2)
+
+
+def body_from_ned(roll_rad, pitch_rad, yaw_rad) -> np.ndarray:
+    """The 3-2-1 Euler rotation taking NED components to forward-right-down body axes; (..., 3, 3)."""
+    f, t, p = (np.asarray(a, float) for a in (roll_rad, pitch_rad, yaw_rad))
+    sf, cf, st, ct, sp, cp = np.sin(f), np.cos(f), np.sin(t), np.cos(t), np.sin(p), np.cos(p)
+    m = np.empty(f.shape + (3, 3))
+    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = ct * cp, ct * sp, -st
+    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct
+    m[..., 2, 0], m[..., 2, 1], m[..., 2, 2] = cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct
+    return m
+
+
+#: body_from_ecef's entries as sums of two signed products of three factors of the table
+#: [sin(lat, lon, roll, pitch, yaw), cos(lat, lon, roll, pitch, yaw), 1, 0]
+_SL, _SO, _SF, _ST, _SP, _CL, _CO, _CF, _CT, _CP, _ONE, _ZERO = range(12)
+_TERMS = (  # body_from_ned, row by row (3-2-1 Euler), then ned_from_ecef
+    ((1, _CT, _CP, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((1, _CT, _SP, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((-1, _ST, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((1, _SF, _ST, _CP), (-1, _CF, _SP, _ONE)), ((1, _SF, _ST, _SP), (1, _CF, _CP, _ONE)),
+    ((1, _SF, _CT, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((1, _CF, _ST, _CP), (1, _SF, _SP, _ONE)), ((1, _CF, _ST, _SP), (-1, _SF, _CP, _ONE)),
+    ((1, _CF, _CT, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((-1, _SL, _CO, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((-1, _SL, _SO, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((1, _CL, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((-1, _SO, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((1, _CO, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((0, _ZERO, _ZERO, _ZERO), (0, _ZERO, _ZERO, _ZERO)),
+    ((-1, _CL, _CO, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((-1, _CL, _SO, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+    ((-1, _SL, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
+)
+_SIGNS = np.array([[t[0] for t in entry] for entry in _TERMS], float)
+_FACTORS = np.array([[t[1:] for t in entry] for entry in _TERMS])
+
+
+def body_from_ecef(angles_rad: np.ndarray) -> np.ndarray:
+    """body_from_ned(roll, pitch, yaw) @ ned_from_ecef(lat, lon) for rows (lat, lon, roll, pitch, yaw) of
+    `angles_rad` (n, 5); (n, 3, 3). One gather of trigonometric factors builds both matrices' entries,
+    so a few array operations serve any number of replicas."""
+    n = angles_rad.shape[0]
+    table = np.concatenate([np.sin(angles_rad), np.cos(angles_rad), np.ones((n, 1)), np.zeros((n, 1))], axis=1)
+    entries = (table[:, _FACTORS].prod(axis=-1) * _SIGNS).sum(axis=-1)
+    return entries[:, :9].reshape(n, 3, 3) @ entries[:, 9:].reshape(n, 3, 3)

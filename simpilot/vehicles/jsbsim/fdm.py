@@ -1,0 +1,146 @@
+"""One JSBSim flight-dynamics model: made quiet, set to a rigid-body state, stepped and read.
+
+JSBSim's own initial conditions (``ic/*``) and ``run_ic()`` set a state and evaluate the model's
+accelerations at it without integrating; trim and linearisation evaluate the FDM that way, as JSBSim's
+FGTrim and FGLinearization do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from ...errors import ConfigError, SimulationError
+
+try:
+    import jsbsim
+except ImportError:  # pragma: no cover - jsbsim is a dependency; this names the fix if it is missing
+    jsbsim = None
+
+
+class _Collect(jsbsim.FGLogger if jsbsim else object):
+    """A JSBSim logger that keeps its messages (trim reports) instead of printing them."""
+
+    def __init__(self):
+        super().__init__()
+        self.lines: list[str] = []
+        self._parts: list[str] = []
+
+    def set_level(self, level) -> None:
+        self._parts = []
+
+    def file_location(self, filename, line) -> None:
+        pass
+
+    def message(self, text) -> None:
+        self._parts.append(str(text))
+
+    def format(self, fmt) -> None:
+        pass
+
+    def flush(self) -> None:
+        text = "".join(self._parts).strip()
+        if text:
+            self.lines.append(text)
+        self._parts = []
+
+
+LOG = _Collect() if jsbsim else None
+
+
+def make_fdm(aircraft: str, dt_s: float):
+    """A JSBSim FDM of a bundled aircraft, stepping dt_s, printing nothing."""
+    if jsbsim is None:
+        raise ConfigError("the JSBSim vehicle needs the 'jsbsim' package: pip install jsbsim")
+    jsbsim.set_logger(LOG)
+    jsbsim.FGJSBBase().debug_lvl = 0
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    try:
+        ok = fdm.load_model(aircraft)
+    except Exception as exc:  # jsbsim raises BaseError subclasses with a message
+        ok, why = False, str(exc)
+    else:
+        why = ""
+    if not ok:
+        import os
+        root = os.path.join(fdm.get_root_dir(), "aircraft")
+        known = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))
+        raise ConfigError(f"JSBSim has no aircraft {aircraft!r}{': ' + why if why else ''}; bundled: {', '.join(known)}")
+    fdm.set_dt(dt_s)
+    return fdm
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """A rigid-body state: body velocity (ft/s) and rates (rad/s) relative to the earth, 3-2-1 Euler angles
+    to the local north-east-down frame (rad), geodetic position (rad, ft above sea level)."""
+
+    u: float
+    v: float
+    w: float
+    p: float
+    q: float
+    r: float
+    phi: float
+    theta: float
+    psi: float
+    altitude_ft: float
+    latitude_rad: float
+    longitude_rad: float
+
+    def vector(self) -> np.ndarray:
+        return np.array([getattr(self, f.name) for f in fields(self)])
+
+    def with_(self, **changes) -> "FlightState":
+        return replace(self, **changes)
+
+
+#: the ic/* property setting each FlightState field; attitude is set before the body velocities (JSBSim
+#: keeps the local-frame velocity when an Euler angle is set) and rates last
+IC_PROPERTIES = (
+    ("altitude_ft", "ic/h-sl-ft"), ("latitude_rad", "ic/lat-geod-rad"), ("longitude_rad", "ic/long-gc-rad"),
+    ("phi", "ic/phi-rad"), ("theta", "ic/theta-rad"), ("psi", "ic/psi-true-rad"),
+    ("u", "ic/u-fps"), ("v", "ic/v-fps"), ("w", "ic/w-fps"),
+    ("p", "ic/p-rad_sec"), ("q", "ic/q-rad_sec"), ("r", "ic/r-rad_sec"),
+)
+#: the property reading each FlightState field during a run
+STATE_PROPERTIES = {
+    "u": "velocities/u-fps", "v": "velocities/v-fps", "w": "velocities/w-fps",
+    "p": "velocities/p-rad_sec", "q": "velocities/q-rad_sec", "r": "velocities/r-rad_sec",
+    "phi": "attitude/phi-rad", "theta": "attitude/theta-rad", "psi": "attitude/psi-rad",
+    "altitude_ft": "position/h-sl-ft", "latitude_rad": "position/lat-geod-rad", "longitude_rad": "position/long-gc-rad",
+}
+#: body-axis accelerations relative to the earth: ft/s^2, then rad/s^2
+ACCELERATIONS = ("accelerations/udot-ft_sec2", "accelerations/vdot-ft_sec2", "accelerations/wdot-ft_sec2",
+                 "accelerations/pdot-rad_sec2", "accelerations/qdot-rad_sec2", "accelerations/rdot-rad_sec2")
+
+
+def throttles(fdm) -> tuple[str, ...]:
+    """The throttle command of every engine."""
+    return tuple(f"fcs/throttle-cmd-norm[{i}]" for i in range(fdm.get_propulsion().get_num_engines()))
+
+
+def start_engines(fdm) -> None:
+    fdm["propulsion/set-running"] = -1
+    fdm["gear/gear-cmd-norm"] = 0.0
+    fdm["gear/gear-pos-norm"] = 0.0
+
+
+def set_state(fdm, state: FlightState, commands: dict[str, float]) -> None:
+    """The FDM at `state` with `commands` (property -> value) applied, its outputs evaluated (run_ic)."""
+    for field, prop in IC_PROPERTIES:
+        fdm[prop] = getattr(state, field)
+    for prop, value in commands.items():
+        fdm[prop] = value
+    if not fdm.run_ic():
+        raise SimulationError("JSBSim could not start at the trimmed state")
+
+
+def read_state(fdm) -> FlightState:
+    return FlightState(**{field: fdm[prop] for field, prop in STATE_PROPERTIES.items()})
+
+
+def accelerations(fdm) -> np.ndarray:
+    return np.array([fdm[p] for p in ACCELERATIONS])

@@ -1,0 +1,323 @@
+"""The JSBSim vehicle: one nonlinear FDM per replica pursuing a target, seen through the gunsight.
+
+Each replica's FDM starts at the trimmed turn (`trim`) and steps `substeps` times per loop tick with the
+pilot's stick held: command = trim command + gain x stick (inches), clipped to JSBSim's [-1, 1]; the
+throttle holds airspeed by throttle = trim - K_V (V - V_trim), clipped to [0, 1] (the study's pilot holds
+airspeed; seed 000 Sec. 3). The target (`target`) is the same for every replica. The displayed errors
+(`geometry`, seed 000 Appendix A) are those of a reticle fixed in the body axes where the target sits at
+trim, so they are 0 at the operating point, as the linear F-14 model's perturbations are.
+
+A NaN, ground contact, overspeed or stall of any replica stops the run with one SimulationError naming
+the replica and the cause.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ...blocks import Pose
+from ...errors import SimulationError
+from ...plant import VehicleModel
+from ...signals import Signal
+from . import earth
+from .fdm import make_fdm, set_state, start_engines, throttles
+from .geometry import line_of_sight
+from .target import PrescribedTarget, Target
+from .trim import Condition, trim
+
+DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True)
+class ControlGain:
+    """A pilot input (stick or pedal, in inches) driving a JSBSim command: command = trim + per_unit x input."""
+
+    signal: Signal
+    property: str
+    per_unit: float
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What ends a run: below `floor_ft` above the ground, above `max_calibrated_airspeed_kt` or `max_mach`,
+    angle of attack beyond `max_alpha_deg`."""
+
+    floor_ft: float
+    max_calibrated_airspeed_kt: float
+    max_mach: float
+    max_alpha_deg: float
+
+
+@dataclass(frozen=True)
+class PursuitSpec:
+    """Everything a JSBSim pursuit file gives (`reading.load_pursuit_file`)."""
+
+    name: str
+    source: str
+    path: str
+    aircraft: str
+    condition: Condition
+    range_ft: float
+    substeps: int
+    surfaces: tuple[str, str, str]  # elevator, aileron, rudder command properties
+    controls: tuple[ControlGain, ...]
+    speed_gain_per_ft_s: float
+    limits: Limits
+    target: str                     # "prescribed" or "jsbsim"
+    target_aircraft: str
+
+
+#: the properties every replica reads after each tick, in this order
+READ = ("position/ecef-x-ft", "position/ecef-y-ft", "position/ecef-z-ft", "position/lat-geod-rad",
+        "position/long-gc-rad", "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+        "velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
+        "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+        "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad", "accelerations/Nz",
+        "position/h-sl-ft", "position/h-agl-ft", "velocities/vc-kts", "velocities/mach")
+_I = {name.split("/")[1]: i for i, name in enumerate(READ)}
+
+#: the vehicle's outputs: name, unit, description
+OUTPUTS = (
+    ("mu_deg", "deg", "elevation LOS error from the reticle, positive target above (Appendix A mu - mu_trim)"),
+    ("lambda_deg", "deg", "azimuth LOS error from the reticle, positive target right (Appendix A lambda - lambda_trim)"),
+    ("mu_rate_deg_s", "deg/s", "rate of the elevation LOS error"),
+    ("lambda_rate_deg_s", "deg/s", "rate of the azimuth LOS error"),
+    ("range_ft", "ft", "target's distance along the pursuer's body x-axis (Appendix A D)"),
+    ("airspeed_ft_s", "ft/s", "true airspeed"),
+    ("alpha_deg", "deg", "angle of attack"),
+    ("beta_deg", "deg", "sideslip angle"),
+    ("nz_g", "g", "body normal load factor (JSBSim accelerations/Nz)"),
+    ("p_deg_s", "deg/s", "roll rate"),
+    ("q_deg_s", "deg/s", "pitch rate"),
+    ("r_deg_s", "deg/s", "yaw rate"),
+    ("phi_deg", "deg", "bank angle"),
+    ("theta_deg", "deg", "pitch attitude"),
+    ("altitude_ft", "ft", "altitude above sea level"),
+    ("throttle_norm", "1", "throttle command of the speed law"),
+)
+POSE_SIGNALS = tuple((f"{body}_{axis}", unit, f"{body}'s {what} (3-D viewing; local frame at the pursuer's start)")
+                     for body in ("pursuer", "target")
+                     for axis, unit, what in (("north_ft", "ft", "north position"), ("east_ft", "ft", "east position"),
+                                              ("down_ft", "ft", "down position"), ("roll_deg", "deg", "roll angle"),
+                                              ("pitch_deg", "deg", "pitch angle"), ("yaw_deg", "deg", "heading")))
+
+
+def _unit(commands: np.ndarray) -> np.ndarray:
+    """Commands clipped to JSBSim's normalised range [-1, 1]."""
+    return np.minimum(np.maximum(commands, -1.0), 1.0)
+
+
+def make_target(spec: PursuitSpec, prescribed: PrescribedTarget, dt_s: float) -> Target:
+    """The target flown: the prescribed one, or the JSBSim aircraft flown by its own law from its start."""
+    if spec.target == "prescribed":
+        return prescribed
+    from .flown_target import FlownTarget
+    return FlownTarget(prescribed, spec.condition, spec.target_aircraft, dt_s / spec.substeps, spec.substeps)
+
+
+class JsbsimVehicle:
+    """Replicas of a JSBSim aircraft in the pursuit of `PursuitSpec`, all starting at its trimmed turn."""
+
+    linear = False
+
+    def __init__(self, spec: PursuitSpec, dt_s: float):
+        self.spec, self.dt = spec, dt_s
+        self.name = spec.name
+        self.fdm_dt_s = dt_s / spec.substeps
+        self._design_fdm = make_fdm(spec.aircraft, self.fdm_dt_s)
+        self.trim = trim(self._design_fdm, spec.condition, spec.surfaces)
+        self.target_prescribed = PrescribedTarget(self.trim, spec.range_ft)  # the geometry pilots are designed on
+        self.target = make_target(spec, self.target_prescribed, dt_s)
+        self.input_signals: tuple[Signal, ...] = tuple(c.signal for c in spec.controls)
+        self.exogenous_signals: tuple[Signal, ...] = ()
+        commands = tuple((f"{c.property.split('/')[-1].replace('-', '_')}", "1", f"JSBSim {c.property}")
+                         for c in spec.controls)
+        self._command_names = tuple(n for n, _, _ in commands)
+        self.output_signals = tuple(Signal(*o) for o in (*OUTPUTS, *commands, *POSE_SIGNALS))
+        self.poses = (Pose("pursuer", tuple(n for n, _, _ in POSE_SIGNALS[:6])),
+                      Pose("target", tuple(n for n, _, _ in POSE_SIGNALS[6:])))
+        self._engines = throttles(self._design_fdm)
+        s = self.trim.state
+        trimmed = self._read_design()[0]
+        self._reference = (trimmed[0:3], earth.ned_from_ecef(s.latitude_rad, s.longitude_rad))  # the start, in ECEF
+        self._throttle0 = self.trim.commands[self._engines[0]]
+        self._gains = np.array([c.per_unit for c in spec.controls])
+        self._trim_commands = np.array([self.trim.commands.get(c.property, 0.0) for c in spec.controls])
+        self._fdms: list = []
+        self._nodes: list = []
+        self._throttle = np.full(1, self._throttle0)
+        lim, a = spec.limits, spec.limits.max_alpha_deg / DEG
+        # every READ column must be finite; these must also lie within their limits
+        self._checked_columns = np.arange(len(READ))
+        self._lower = np.full(len(READ), -np.inf)
+        self._upper = np.full(len(READ), np.inf)
+        for name, lo, hi in (("h-agl-ft", lim.floor_ft, np.inf), ("vc-kts", -np.inf, lim.max_calibrated_airspeed_kt),
+                             ("mach", -np.inf, lim.max_mach), ("alpha-rad", -a, a)):
+            self._lower[_I[name]], self._upper[_I[name]] = lo, hi
+        self._model: VehicleModel | None = None
+        self.target.reset()
+        self.reticle_rad = (0.0, 0.0)
+        mu0, lambda0 = self._geometry(self._read_design())[:2]
+        self.reticle_rad = (float(mu0[0]), float(lambda0[0]))  # where the target sits at trim (rad)
+        self.observe([sig.name for sig in self.output_signals])
+
+    # ---------------------------------------------------------------- lifecycle
+    def observe(self, names: Sequence[str]) -> None:
+        index = {sig.name: i for i, sig in enumerate(self.output_signals)}
+        missing = [n for n in names if n not in index]
+        if missing:
+            raise SimulationError(f"vehicle {self.name!r} has no outputs {missing}")
+        self._observed = np.array([index[n] for n in names], dtype=int)
+        first_pose = len(OUTPUTS) + len(self.spec.controls)
+        self._poses_observed = bool(np.any(self._observed >= first_pose))  # computed only when asked for
+
+    def _new_replica(self):
+        fdm = make_fdm(self.spec.aircraft, self.fdm_dt_s)
+        pm = fdm.get_property_manager()
+        nodes = ([pm.get_node(c.property, True) for c in self.spec.controls],
+                 [pm.get_node(t, True) for t in self._engines],
+                 [pm.get_node(p, False) for p in READ])
+        return fdm, nodes
+
+    def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
+        """Fresh FDMs at the trimmed state (JSBSim keeps engine state across run_ic, so a reused FDM would not
+        repeat its run)."""
+        self._fdms, self._nodes = [], []
+        for _ in range(n_replicas):
+            fdm, nodes = self._new_replica()
+            set_state(fdm, self.trim.state, self.trim.commands)
+            start_engines(fdm)
+            set_state(fdm, self.trim.state, self.trim.commands)
+            self._fdms.append(fdm)
+            self._nodes.append(nodes)
+        self.target.reset()
+        self._t_s = 0.0
+        self._read = np.array([[node.get_double_value() for node in nodes[2]] for nodes in self._nodes])
+        self._throttle = np.full(n_replicas, self._throttle0)
+        self._y = self._outputs_of(self._read)
+
+    def close(self) -> None:
+        """The replicas' FDMs are released."""
+        self._fdms, self._nodes = [], []
+
+    # ---------------------------------------------------------------- stepping
+    def outputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        y = self._y
+        y[:, len(OUTPUTS):len(OUTPUTS) + len(self._gains)] = _unit(self._trim_commands + self._gains * u)
+        return y[:, self._observed]
+
+    def advance(self, u: np.ndarray, w: np.ndarray) -> None:
+        commands = _unit(self._trim_commands + self._gains * u)
+        vt = self._read[:, _I["vt-fps"]]
+        self._throttle = np.minimum(np.maximum(
+            self._throttle0 - self.spec.speed_gain_per_ft_s * (vt - self.trim.true_airspeed_ft_s), 0.0), 1.0)
+        substeps = self.spec.substeps
+        for i, (fdm, (control_nodes, throttle_nodes, read_nodes)) in enumerate(zip(self._fdms, self._nodes)):
+            for node, value in zip(control_nodes, commands[i]):
+                node.set_double_value(value)
+            for node in throttle_nodes:
+                node.set_double_value(self._throttle[i])
+            for _ in range(substeps):
+                fdm.run()
+            self._read[i] = [node.get_double_value() for node in read_nodes]
+        self.target.advance(self.dt)
+        self._t_s += self.dt
+        self._check(self._read)
+        self._y = self._outputs_of(self._read)
+
+    def _check(self, r: np.ndarray) -> None:
+        """One SimulationError for the first replica that is not finite, low, fast or stalled."""
+        checked = r[:, self._checked_columns]
+        if np.all((checked >= self._lower) & (checked <= self._upper)):  # False for a NaN too
+            return
+        lim = self.spec.limits
+        i = int(np.argmin(np.all((checked >= self._lower) & (checked <= self._upper), axis=1)))
+        h, vc, mach, alpha = r[i, _I["h-agl-ft"]], r[i, _I["vc-kts"]], r[i, _I["mach"]], abs(r[i, _I["alpha-rad"]]) * DEG
+        if not np.isfinite(r[i]).all():
+            why = "JSBSim's state is not finite (NaN)"
+        elif h < lim.floor_ft:
+            why = f"ground contact: {h:.0f} ft above the ground, below the floor of {lim.floor_ft:g} ft"
+        elif vc > lim.max_calibrated_airspeed_kt:
+            why = f"overspeed: {vc:.0f} KCAS above the limit of {lim.max_calibrated_airspeed_kt:g}"
+        elif mach > lim.max_mach:
+            why = f"overspeed: Mach {mach:.2f} above {lim.max_mach:g}"
+        else:
+            why = f"stall: angle of attack {alpha:.1f} deg beyond {lim.max_alpha_deg:g} deg"
+        raise SimulationError(f"{self.spec.aircraft} replica {i} at t = {self._t_s:.2f} s: {why}")
+
+    # ---------------------------------------------------------------- geometry
+    def _read_design(self) -> np.ndarray:
+        pm = self._design_fdm.get_property_manager()
+        return np.array([[pm.get_node(p, False).get_double_value() for p in READ]])
+
+    def _geometry(self, r: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(mu - mu_reticle, lambda - lambda_reticle, D, mu', lambda') per replica, rad, ft, rad/s."""
+        position, velocity = self.target.ecef()
+        c_be = earth.body_from_ecef(r[:, 3:8])
+        d = np.einsum("nij,nj->ni", c_be, position - r[:, 0:3])
+        v_rel = c_be @ velocity - r[:, 8:11]
+        mu, lam, rng, mu_rate, lam_rate = line_of_sight(d, v_rel, r[:, 11:14])
+        return mu - self.reticle_rad[0], lam - self.reticle_rad[1], rng, mu_rate, lam_rate
+
+    def _outputs_of(self, r: np.ndarray) -> np.ndarray:
+        n = r.shape[0]
+        y = np.zeros((n, len(self.output_signals)))
+        mu, lam, rng, mu_rate, lam_rate = self._geometry(r)
+        y[:, 0], y[:, 1], y[:, 2], y[:, 3], y[:, 4] = mu * DEG, lam * DEG, mu_rate * DEG, lam_rate * DEG, rng
+        y[:, 5] = r[:, _I["vt-fps"]]
+        y[:, 6:8] = r[:, _I["alpha-rad"]:_I["alpha-rad"] + 2] * DEG
+        y[:, 8] = r[:, _I["Nz"]]
+        y[:, 9:12] = r[:, 11:14] * DEG
+        y[:, 12:14] = r[:, 5:7] * DEG
+        y[:, 14] = r[:, _I["h-sl-ft"]]
+        y[:, 15] = self._throttle
+        if self._poses_observed:
+            k = len(OUTPUTS) + len(self._gains)
+            origin, c_ref = self._reference
+            y[:, k:k + 3] = (r[:, 0:3] - origin) @ c_ref.T
+            y[:, k + 3:k + 6] = r[:, 5:8] * DEG
+            position, _ = self.target.ecef()
+            y[:, k + 6:k + 9] = c_ref @ (position - origin)
+            y[:, k + 9:k + 12] = self.target.euler_rad() * DEG
+        return y
+
+    # ---------------------------------------------------------------- models
+    def design_state(self) -> np.ndarray:
+        """Every replica's state now in the design model's coordinates (`linearise.STATES`): perturbations from
+        trim, heading and position in the frame turning at the nominal rate about the trimmed circle's centre
+        (flat: the position is the start's local north-east-down one, the heading JSBSim's); (n_replicas, 12)."""
+        r, s, omega = self._read, self.trim.state, self.trim.turn_rate_rad_s
+        origin, c_ref = self._reference
+        position = (r[:, 0:3] - origin) @ c_ref.T
+        a = -omega * self._t_s  # Rz(-Omega t) about the centre
+        centre = self.target_prescribed.centre_ne if omega else np.zeros(2)
+        ne = position[:, :2] - centre
+        turned = centre + ne @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
+        heading = np.angle(np.exp(1j * (r[:, 7] - s.psi - omega * self._t_s)))
+        x = np.empty((r.shape[0], 12))
+        x[:, 0:3] = r[:, 8:11] - (s.u, s.v, s.w)
+        x[:, 3:6] = r[:, 11:14] - (s.p, s.q, s.r)
+        x[:, 6], x[:, 7], x[:, 8] = r[:, 5] - s.phi, r[:, 6] - s.theta, heading
+        x[:, 9:11], x[:, 11] = turned, position[:, 2]
+        return x
+
+    def design_model(self) -> VehicleModel:
+        if self._model is None:
+            from .linearise import design_model
+            self._model = design_model(self)
+        return self._model
+
+    def parameters(self) -> dict:
+        t = self.trim
+        return {"kind": "jsbsim", "aircraft": self.spec.aircraft, "file": self.spec.path, "source": self.spec.source,
+                "fdm_dt_s": self.fdm_dt_s, "trim": {"method": t.method, "residual": t.residual, "nz_g": t.nz_g,
+                                                     "alpha_deg": t.alpha_deg, "beta_deg": t.beta_deg,
+                                                     "true_airspeed_ft_s": t.true_airspeed_ft_s,
+                                                     "turn_rate_rad_s": t.turn_rate_rad_s, "commands": t.commands,
+                                                     "state": t.state.__dict__},
+                "reticle_rad": {"mu": self.reticle_rad[0], "lambda": self.reticle_rad[1]},
+                "target": self.target.parameters()}

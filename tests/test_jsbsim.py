@@ -1,0 +1,254 @@
+"""The JSBSim pursuit (issue 11): trim, target, LOS geometry, the linearisation, the bad inputs, a short run."""
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from simpilot.cli import main
+from simpilot.errors import SimulationError
+from simpilot.linear.model_file import match_eigenvalues
+from simpilot.linear.statespace import zoh
+from simpilot.vehicles import load_vehicle
+from simpilot.vehicles.jsbsim import JsbsimVehicle, load_pursuit_file
+from simpilot.vehicles.jsbsim import earth
+from simpilot.vehicles.jsbsim.geometry import line_of_sight
+from simpilot.vehicles.jsbsim.linearise import compare_fglinearization
+from tests.conftest import ROOT
+
+A4 = ROOT / "aircraft" / "a4_pursuit.toml"
+TASK = ROOT / "tasks" / "a4_windup_turn.toml"
+DT = 0.01
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle(A4, DT)
+
+
+def fly(vehicle, seconds, stick=lambda t: np.zeros(3), n=1, names=("nz_g", "range_ft", "mu_deg", "lambda_deg")):
+    vehicle.observe(names)
+    vehicle.reset(np.random.default_rng(0), n)
+    w = np.zeros((n, 0))
+    out = []
+    for k in range(int(round(seconds / DT))):
+        u = np.tile(stick(k * DT), (n, 1))
+        out.append(vehicle.outputs(u, w).copy())
+        vehicle.advance(u, w)
+    return np.array(out)
+
+
+def test_trim_holds_the_condition(vehicle):
+    """Seed 000 Sec. 3: 3 g level turn at 10,000 ft, 350 KCAS; Table B.1: bank -1.23 rad (left)."""
+    t = vehicle.trim
+    assert t.residual < 1e-7
+    assert t.state.phi == pytest.approx(-math.acos(1 / 3))
+    assert t.state.phi == pytest.approx(-1.23, abs=0.005)
+    assert t.nz_g == pytest.approx(3.0, abs=0.2)
+    g = 32.1  # the turn rate of a level 3 g turn at the trimmed airspeed
+    assert t.turn_rate_rad_s == pytest.approx(-g * math.sqrt(8) / t.true_airspeed_ft_s, rel=0.01)
+    # the hands-off pursuer and the prescribed target hold 3 g and ~800 ft over 20 s
+    y = fly(vehicle, 20.0)
+    assert np.all(np.abs(y[:, 0, 0] - 3.0) < 0.2)
+    assert y[0, 0, 1] == pytest.approx(800.0, abs=1.0)
+    assert np.all(np.abs(y[:, 0, 1] - 800.0) < 40.0)
+    assert abs(y[0, 0, 2]) < 1e-9 and abs(y[0, 0, 3]) < 1e-9  # the reticle on the target at trim
+
+
+def test_prescribed_target_flies_the_pursuers_circle(vehicle):
+    """Appendix B: a steady rotation at the nominal rate, the range_ft chord ahead on the same circle."""
+    target = vehicle.target_prescribed
+    target.reset()
+    p0, v0 = target.ecef()
+    s = vehicle.trim.state
+    start = earth.ecef_ft(s.latitude_rad, s.longitude_rad, s.altitude_ft)
+    assert np.linalg.norm(p0 - start) == pytest.approx(800.0, abs=0.5)
+    assert np.linalg.norm(v0) == pytest.approx(vehicle.trim.true_airspeed_ft_s * math.cos(s.theta - math.atan2(s.w, s.u)),
+                                              rel=2e-3)
+    dt = 0.01  # its velocity is the derivative of its position
+    target.advance(dt)
+    p1, v1 = target.ecef()
+    np.testing.assert_allclose((p1 - p0) / dt, (v0 + v1) / 2, atol=1e-3)
+    target.advance(2 * math.pi / abs(target.omega) - dt)  # a whole turn later: back where it started
+    np.testing.assert_allclose(target.ecef()[0], p0, atol=0.5)
+    target.reset()
+
+
+def test_line_of_sight_hand_cases():
+    """Appendix A: mu = -Z_T / X_T (target above positive), lambda = Y_T / X_T (right positive), D = X_T."""
+    mu, lam, d, _, _ = line_of_sight(np.array([1000.0, 20.0, -10.0]), np.zeros(3), np.zeros(3))
+    assert (mu, lam, d) == (pytest.approx(0.01), pytest.approx(0.02), 1000.0)
+    # a pitch rate moves the target down the sight at -Q; a roll rate turns lambda into mu (mu' = ... + P lambda)
+    _, _, _, mu_rate, lam_rate = line_of_sight(np.array([1000.0, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.1, 0.0]))
+    assert mu_rate == pytest.approx(-0.1) and lam_rate == pytest.approx(0.0)
+    _, _, _, mu_rate, lam_rate = line_of_sight(np.array([1000.0, 20.0, 0.0]), np.zeros(3), np.array([0.1, 0.0, 0.0]))
+    assert mu_rate == pytest.approx(0.1 * 0.02) and lam_rate == pytest.approx(0.0)
+    # the exact rates against finite differences of the definitions, and against Appendix A's first-order form
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        d = np.array([800.0, 0.0, 0.0]) + rng.normal(0, 10, 3)
+        v_rel, omega = rng.normal(0, 5, 3), rng.normal(0, 0.05, 3)
+        mu, lam, D, mu_rate, lam_rate = line_of_sight(d, v_rel, omega)
+        h = 1e-4
+        d_next = d + h * (v_rel - np.cross(omega, d))
+        mu2, lam2, *_ = line_of_sight(d_next, v_rel, omega)
+        assert mu_rate == pytest.approx((mu2 - mu) / h, abs=1e-6) and lam_rate == pytest.approx((lam2 - lam) / h, abs=1e-6)
+        P, Q, R = omega
+        du, dv, dw = -v_rel  # U - U_T etc.
+        appendix_mu = mu / D * du + dw / D - Q + P * lam
+        appendix_lam = lam / D * du - dv / D - R - P * mu
+        assert mu_rate - appendix_mu == pytest.approx(mu * (-Q * mu - R * lam), abs=1e-12)
+        assert lam_rate - appendix_lam == pytest.approx(lam * (-Q * mu - R * lam), abs=1e-12)
+
+
+def test_design_model_matches_the_nonlinear_response(vehicle):
+    """The linearisation (central differences of the FDM and the LOS geometry) against the nonlinear aircraft's
+    response to small stick doublets over the first 3 s, and its operating point against the trimmed outputs.
+    The mismatch, ~6 % of the peak for mu and ~4 % for lambda, does not shrink with the amplitude (0.002-0.05 in):
+    it is not nonlinearity but what static derivatives leave out, the A4's alpha-dot pitch damping (Cmadot,
+    which FGLinearization leaves out too) and JSBSim's multistep integrators against the exact ZOH."""
+    model = vehicle.design_model()
+    names = ("mu_deg", "lambda_deg", "mu_rate_deg_s", "lambda_rate_deg_s", "phi_deg", "airspeed_ft_s")
+    rows = [model.system.output_names.index(n) for n in names]
+    base = fly(vehicle, 3.0, names=names)[:, 0]
+    assert model.operating_point["airspeed_ft_s"] == pytest.approx(base[0, 5], abs=1e-6)
+    disc = zoh(model.system.A, model.system.B, DT)
+    for col in (0, 1):
+        def stick(t, col=col):
+            u = np.zeros(3)
+            u[col] = 0.05 if 0.5 <= t < 1.0 else -0.05 if 1.0 <= t < 1.5 else 0.0
+            return u
+        response = fly(vehicle, 3.0, stick, names=names)[:, 0] - base
+        x, linear = np.zeros(model.system.A.shape[0]), []
+        for k in range(len(response)):
+            u = stick(k * DT)
+            linear.append(model.system.C[rows] @ x + model.system.D[rows] @ u)
+            x = disc.Phi @ x + disc.G_late @ u
+        linear = np.array(linear)
+        on_axis = 0 if col == 0 else 1  # mu to the elevator, lambda to the aileron
+        scale = np.abs(linear[:, on_axis]).max()
+        assert scale > 0.01
+        assert np.abs(response[:, on_axis] - linear[:, on_axis]).max() < 0.08 * scale
+
+
+def test_linearisation_agrees_with_fglinearization(vehicle):
+    """JSBSim's FGLinearization and these central differences of the same FDM, straight and level."""
+    theirs, ours = compare_fglinearization(vehicle)
+    matched, reference = match_eigenvalues(ours, theirs)
+    assert np.abs(matched - reference).max() < 1e-4
+    assert np.min(reference.real) < -1.0  # the comparison sees the fast modes, not only the zeros
+
+
+def test_same_seed_same_flight(vehicle):
+    stick = lambda t: np.array([0.1 * math.sin(3 * t), 0.05 * math.cos(2 * t), 0.0])  # noqa: E731
+    a, b = fly(vehicle, 2.0, stick, n=2), fly(vehicle, 2.0, stick, n=2)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a[:, 0], a[:, 1])  # replicas are independent FDMs
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"limits": {"floor_ft": 20000.0}}, "ground contact"),
+    ({"limits": {"max_calibrated_airspeed_kt": 300.0}}, "overspeed"),
+    ({"limits": {"max_alpha_deg": 4.0}}, "stall: angle of attack"),
+])
+def test_limits_stop_the_run_naming_replica_and_cause(change, message):
+    spec = load_pursuit_file(A4)
+    spec = dataclasses.replace(spec, limits=dataclasses.replace(spec.limits, **change["limits"]))
+    v = JsbsimVehicle(spec, DT)
+    with pytest.raises(SimulationError, match=f"A4 replica 0 at t = 0.01 s: {message}"):
+        fly(v, 0.05, n=2)
+
+
+def test_nan_stops_the_run(vehicle):
+    fly(vehicle, 0.02)
+    vehicle._read[0, 9] = math.nan
+    with pytest.raises(SimulationError, match="replica 0 .*not finite"):
+        vehicle._check(vehicle._read)
+
+
+def test_trim_failure_is_one_message():
+    """JSBSim's F4N cannot hold 3 g at 350 KCAS on dry thrust (its afterburner engages above throttle 0.99, a
+    thrust step the trim cannot balance on): the trim says so."""
+    spec = dataclasses.replace(load_pursuit_file(A4), aircraft="F4N")
+    with pytest.raises(SimulationError, match=r"trim failed: F4N cannot hold a 3 g level turn at 10000 ft, 350 KCAS \(acceleration 1.\d+ left.*throttle 0.99"):
+        JsbsimVehicle(spec, DT)
+
+
+def _cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-c", "import sys; from simpilot.cli import main; sys.exit(main())", *args],
+                          capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def run_cli(capsys, *args):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('aircraft = "A4"', 'aircraft = "F14"'), "JSBSim has no aircraft 'F14'"),
+    (('load_factor = 3.0', 'load_factor = 0.5'), "'load_factor' = 0.5 must be >= 1"),
+    (('kind = "prescribed"', 'kind = "towed"'), "'kind' = 'towed' is not one of prescribed, jsbsim"),
+    (('range_ft = 800.0', 'range_ft = 80000.0'), "does not fit on a turn of radius"),
+    (('substeps = 1', 'substeps = 1\nrate = 3'), "unknown key 'rate'"),
+])
+def test_bad_aircraft_files_give_one_line(capsys, tmp_path, edit, message):
+    text = A4.read_text().replace(*edit)
+    assert text != A4.read_text()
+    (tmp_path / "a4.toml").write_text(text)
+    task = TASK.read_text().replace("../aircraft/a4_pursuit.toml", str(tmp_path / "a4.toml")).replace(
+        '"reticle_filter.toml"', f'"{ROOT / "tasks" / "reticle_filter.toml"}"')
+    (tmp_path / "task.toml").write_text(task)
+    code, _, err = run_cli(capsys, "run", tmp_path / "task.toml", "--pilot", "none", "--duration", "21", "--no-log")
+    assert code != 0
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_short_run_logs_scores_and_poses(tmp_path):
+    """`simpilot run` on the JSBSim task, unchanged: scores printed, the log has both aircraft's poses."""
+    log = tmp_path / "a4.mcap"
+    out = _cli("run", str(TASK), "--pilot", "ocm", "--duration", "22", "--log", str(log))
+    assert out.returncode == 0, out.stderr
+    assert "mu_error_deg" in out.stdout
+    from mcap.reader import make_reader
+    with open(log, "rb") as f:
+        summary = make_reader(f).get_summary()
+    channels = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+    assert channels.get("/simpilot/poses") == "foxglove.FrameTransform"
+    counts = summary.statistics.channel_message_counts
+    poses = next(i for i, c in summary.channels.items() if c.topic == "/simpilot/poses")
+    assert counts[poses] == 2 * 2200  # pursuer and target, every tick
+
+
+def test_design_state_is_the_linear_models_state(vehicle):
+    """At trim the replicas sit at x = 0; flown hands-off, the linear outputs at their state follow the
+    exact ones (the LOS geometry's own nonlinearity is second order)."""
+    names = ("mu_deg", "lambda_deg", "range_ft", "phi_deg")
+    model = vehicle.design_model()
+    rows = [model.system.output_names.index(n) for n in names]
+    y0 = np.array([model.operating_point[n] for n in names])
+    vehicle.observe(names)
+    vehicle.reset(np.random.default_rng(0), 2)
+    np.testing.assert_allclose(vehicle.design_state(), 0.0, atol=1e-6)
+    u, w = np.tile([0.02, 0.01, 0.0], (2, 1)), np.zeros((2, 0))
+    for _ in range(300):
+        vehicle.advance(u, w)
+    x = vehicle.design_state()
+    assert np.abs(x[:, 9:]).max() > 1.0 and np.abs(x[:, 6:9]).max() > 0.002  # it has moved off trim
+    exact = vehicle.outputs(u, w)
+    assert np.abs(exact[:, :2]).max() > 0.2
+    scale = np.abs(exact[:, :2]).max()  # second order in the excursion: 0.011 deg at 0.65 deg
+    assert np.all(np.abs(y0 + x @ model.system.C[rows].T - exact) <= [0.03 * scale, 0.03 * scale, 0.2, 0.01])
+
+
+def test_nonlinear_gap_rows():
+    """compare nonlinear-gap's rows on a small case: the crossover pilot, 2 replicas."""
+    from simpilot.comparisons.nonlinear_gap import case_rows
+
+    rows = {r.score: r for r in case_rows(TASK, "crossover", "crossover", {}, 2, 0)}
+    mu = rows["mu_error_deg"]
+    assert mu.low <= mu.nonlinear <= mu.high and mu.drift < 0.5 * mu.nonlinear and mu.los_error < mu.nonlinear
+    assert mu.discrete == pytest.approx(mu.continuous, rel=0.02)
