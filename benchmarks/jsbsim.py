@@ -12,6 +12,7 @@ of times with nothing else, in the same process, right after the run.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -65,13 +66,15 @@ def main() -> None:
         per, bare_per = wall / (ticks * n) * 1e6, bare / (ticks * n) * 1e6
         print(f"  {n:>8} {wall:>8.2f} {n * args.duration / wall:>20.0f} {n * args.duration / bare:>17.0f} "
               f"{per:>16.1f} {bare_per:>17.1f} {per - bare_per:>9.1f} us ({(per - bare_per) / per:.0%})")
-    print(f"\n  Monte Carlo, {args.mc_replicas} replicas x {args.duration:g} s (2 cores here):")
+    mc_s = task.run_in_s + args.duration  # scores are taken after the task's run-in
+    print(f"\n  Monte Carlo, {args.mc_replicas} replicas x {mc_s:g} s (run-in {task.run_in_s:g} s + {args.duration:g} s; "
+          f"{os.cpu_count()} cores here):")
     print(f"  {'processes':>9} {'wall s':>8} {'replica-s per s':>16} {'speed-up':>9}")
     first = None
     for chunks in (1, 2, 4):
-        _, wall = run_scores(task, pilot, n_replicas=args.mc_replicas, seed=0, duration_s=args.duration, chunks=chunks)
+        _, wall = run_scores(task, pilot, n_replicas=args.mc_replicas, seed=0, duration_s=mc_s, chunks=chunks)
         first = first or wall
-        print(f"  {chunks:>9} {wall:>8.2f} {args.mc_replicas * args.duration / wall:>16.0f} {first / wall:>8.2f}x")
+        print(f"  {chunks:>9} {wall:>8.2f} {args.mc_replicas * mc_s / wall:>16.0f} {first / wall:>8.2f}x")
 
 
 if __name__ == "__main__":

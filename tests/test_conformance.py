@@ -25,7 +25,9 @@ TASKS = {"f14": TASK, "small": SMALL, "gust": ROOT / "tests" / "data" / "gust_ta
 TICKS = 60
 _LOADED = {name: load_task(path) for name, path in TASKS.items()}
 #: (task, pilot) for every pilot each task defines
-FLOWN = [(t, p) for t, task in _LOADED.items() for p, kind in PILOTS.items() if not kind.has_section or task.pilots.has(p)]
+#: (the A-4's structural pilot takes 4 s to design and is the same block as the F-14's; `compare nonlinear-gap` flies it)
+FLOWN = [(t, p) for t, task in _LOADED.items() for p, kind in PILOTS.items()
+         if (not kind.has_section or task.pilots.has(p)) and (t, p) != ("a4", "structural")]
 
 
 @pytest.fixture(scope="module", params=list(TASKS))

@@ -72,8 +72,10 @@ def test_prescribed_target_flies_the_pursuers_circle(vehicle):
     target.advance(dt)
     p1, v1 = target.ecef()
     np.testing.assert_allclose((p1 - p0) / dt, (v0 + v1) / 2, atol=1e-3)
-    target.advance(2 * math.pi / abs(target.omega) - dt)  # a whole turn later: back where it started
-    np.testing.assert_allclose(target.ecef()[0], p0, atol=0.5)
+    # a whole turn later: back where it started, but for ~3 ft: a track turning at Omega from local north on
+    # the ellipsoid (as the trimmed pursuer's heading does) does not quite close, north turning with longitude
+    target.advance(2 * math.pi / abs(target.omega) - dt)
+    assert 0.5 < np.linalg.norm(target.ecef()[0] - p0) < 5.0
     target.reset()
 
 
@@ -107,9 +109,9 @@ def test_line_of_sight_hand_cases():
 def test_design_model_matches_the_nonlinear_response(vehicle):
     """The linearisation (central differences of the FDM and the LOS geometry) against the nonlinear aircraft's
     response to small stick doublets over the first 3 s, and its operating point against the trimmed outputs.
-    The mismatch, ~6 % of the peak for mu and ~4 % for lambda, does not shrink with the amplitude (0.002-0.05 in):
-    it is not nonlinearity but what static derivatives leave out, the A4's alpha-dot pitch damping (Cmadot,
-    which FGLinearization leaves out too) and JSBSim's multistep integrators against the exact ZOH."""
+    The mismatch, ~1.6 % of the peak for mu and ~0.5 % for lambda, does not shrink with the amplitude
+    (0.002-0.05 in): it is JSBSim's multistep integration at 100 Hz against the linear model's exact ZOH (with
+    JSBSim's default rectangular Euler for the rotational states it was 5.8 %; fdm.ROTATIONAL_INTEGRATOR)."""
     model = vehicle.design_model()
     names = ("mu_deg", "lambda_deg", "mu_rate_deg_s", "lambda_rate_deg_s", "phi_deg", "airspeed_ft_s")
     rows = [model.system.output_names.index(n) for n in names]
@@ -131,7 +133,7 @@ def test_design_model_matches_the_nonlinear_response(vehicle):
         on_axis = 0 if col == 0 else 1  # mu to the elevator, lambda to the aileron
         scale = np.abs(linear[:, on_axis]).max()
         assert scale > 0.01
-        assert np.abs(response[:, on_axis] - linear[:, on_axis]).max() < 0.08 * scale
+        assert np.abs(response[:, on_axis] - linear[:, on_axis]).max() < 0.03 * scale
 
 
 def test_linearisation_agrees_with_fglinearization(vehicle):
@@ -173,7 +175,7 @@ def test_trim_failure_is_one_message():
     """JSBSim's F4N cannot hold 3 g at 350 KCAS on dry thrust (its afterburner engages above throttle 0.99, a
     thrust step the trim cannot balance on): the trim says so."""
     spec = dataclasses.replace(load_pursuit_file(A4), aircraft="F4N")
-    with pytest.raises(SimulationError, match=r"trim failed: F4N cannot hold a 3 g level turn at 10000 ft, 350 KCAS \(acceleration 1.\d+ left.*throttle 0.99"):
+    with pytest.raises(SimulationError, match=r"trim failed: F4N cannot hold a 3 g level turn at 10000 ft, 350 KCAS \(acceleration 1.\d+ ft/s\^2 left.*throttle 0.99"):
         JsbsimVehicle(spec, DT)
 
 
@@ -189,7 +191,11 @@ def run_cli(capsys, *args):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (('aircraft = "A4"', 'aircraft = "F14"'), "JSBSim has no aircraft 'F14'"),
+    (('aircraft = "A4"', 'aircraft = "A-4"'), "a4.toml: JSBSim has no aircraft 'A-4'; did you mean 'A4'?"),
+    (('property = "fcs/elevator-cmd-norm"', 'property = "fcs/elevatr-cmd-norm"'),
+     "[[jsbsim.controls]] delta_ep_in: JSBSim's A4 has no property 'fcs/elevatr-cmd-norm'"),
+    (('elevator = "fcs/elevator-cmd-norm"', 'elevator = "fcs/elevator-cmd-nrom"'),
+     "[jsbsim.fdm.surfaces] elevator: JSBSim's A4 has no property 'fcs/elevator-cmd-nrom'"),
     (('load_factor = 3.0', 'load_factor = 0.5'), "'load_factor' = 0.5 must be >= 1"),
     (('kind = "prescribed"', 'kind = "towed"'), "'kind' = 'towed' is not one of prescribed, jsbsim"),
     (('range_ft = 800.0', 'range_ft = 80000.0'), "does not fit on a turn of radius"),
@@ -245,10 +251,12 @@ def test_design_state_is_the_linear_models_state(vehicle):
 
 
 def test_nonlinear_gap_rows():
-    """compare nonlinear-gap's rows on a small case: the crossover pilot, 2 replicas."""
+    """compare nonlinear-gap's rows on a small case: the crossover pilot, 2 replicas, a 20 s window."""
     from simpilot.comparisons.nonlinear_gap import case_rows
 
-    rows = {r.score: r for r in case_rows(TASK, "crossover", "crossover", {}, 2, 0)}
+    rows = {r.score: r for r in case_rows(TASK, "crossover", "crossover", {"task.measurement_s": 20.0}, 2, 0)}
     mu = rows["mu_error_deg"]
     assert mu.low <= mu.nonlinear <= mu.high and mu.drift < 0.5 * mu.nonlinear and mu.los_error < mu.nonlinear
     assert mu.discrete == pytest.approx(mu.continuous, rel=0.02)
+    # the same seeds fly the same reticle: the crossover's elevation transfers (0.99 of the linearised, 8 replicas)
+    assert mu.linearised == pytest.approx(mu.nonlinear, rel=0.1)

@@ -6,11 +6,14 @@ filtered-noise disturbance (the disturbance the predictions model, as `simpilot 
 
 * ``linear``: the pilot's own prediction on the design plant (the vehicle linearised about the trimmed turn)
   and the exact statistics of the discrete loop on it;
+* ``linearised``: the same pilot flying the design model itself as a vehicle (`LinearVehicle`), the same run,
+  replicas and seed: the linear answer over the task's run (the stationary predictions need the loop's
+  slowest mode to have decayed, which for the OCM's lateral estimator takes hours);
 * ``nonlinear``: Monte Carlo of the JSBSim aircraft, RMS over the window, 95 % CI over replicas;
 * ``drift``: the same pilot flying the same aircraft with the reticle still: what the nonlinear aircraft
-  does that its linearisation does not (its trim holds to 1e-12, so this is the round, rotating earth, the
-  neutral turn-geometry modes and the nonlinear response to the pilot's own inputs), and how the pilot
-  answers it;
+  does that its linearisation does not (its trim holds to 1e-12 and its fuel is frozen, so this is mostly
+  the rotating earth's Coriolis force, turning with the heading, acting on the neutral turn-geometry modes,
+  and the nonlinear response to the pilot's own inputs and remnant), and how the pilot answers it;
 * ``LOS linearisation``: along the nonlinear runs, the RMS of the exact displayed LOS errors minus the
   design model's outputs at the same state (y0 + C x, `JsbsimVehicle.design_state`): the geometry's part.
 
@@ -27,10 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from ..blocks import Stream
+from ..errors import SimulationError
 from ..loop import Loop
+from ..signals import SignalMap
 from ..sinks.scores import ScoreAccumulator
 from ..statistics import mean_ci
 from ..task import Task, load_task
+from ..vehicles.linear import LinearVehicle
 
 #: (label, pilot, task overrides)
 CASES = (("ocm", "ocm", {}), ("ocm, motor noise -25 dB", "ocm", {"pilots.ocm.motor_noise_ratio_db": -25.0}),
@@ -74,6 +80,7 @@ class Row:
     score: str
     continuous: float | None
     discrete: float | None
+    linearised: float | None
     nonlinear: float | None
     low: float | None
     high: float | None
@@ -82,10 +89,17 @@ class Row:
     note: str = ""
 
 
-def _fly(task: Task, pilot, n: int, seed: int, sinks_extra=()):
+def _fly(task: Task, pilot, n: int, seed: int, sinks_extra=(), linearised: bool = False):
+    """Scores (and the extra sinks) of `n` replicas over the task's run, of the JSBSim vehicle or (`linearised`)
+    of its design model flown as a linear vehicle."""
     vehicle = task.make_vehicle()
-    loop = Loop(vehicle, task.make_disturbance(), pilot, task.signals, task.dt_s)
-    scores = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
+    signals = task.signals
+    if linearised:
+        vehicle = LinearVehicle(f"{vehicle.name} (linearised)", vehicle.design_model(), task.dt_s)
+        signals = SignalMap(vehicle.output_signals, task.make_disturbance().output_signals, vehicle.input_signals,
+                            task.derived)
+    loop = Loop(vehicle, task.make_disturbance(), pilot, signals, task.dt_s)
+    scores = ScoreAccumulator(task.scores, signals, int(round(task.run_in_s / task.dt_s)))
     extra = tuple(make(vehicle) for make in sinks_extra)
     loop.run(n_replicas=n, seed=seed, duration_s=task.duration_s, sinks=(scores, *extra))
     return scores.results(), extra
@@ -98,21 +112,33 @@ def case_rows(task_path: Path, label: str, pilot_name: str, overrides: dict, n: 
     pred = pilot.predict(task.plant)
     start = int(round(task.run_in_s / task.dt_s))
     try:
+        linear, _ = _fly(task, pilot, n, seed, linearised=True)
+    except SimulationError as exc:
+        linear = {s: None for s in task.scores}
+        note = f"linearised: {exc}"
+    else:
+        note = ""
+    try:
         scores, (lin,) = _fly(task, pilot, n, seed, (lambda v: LinearisationError(v, start),))
         drift, _ = _fly(still, pilot, n, seed)
-    except Exception as exc:  # noqa: BLE001 - a pilot the aircraft throws off is a row of the report
-        return [Row(label, s, pred.rms(s), pred.rms(s, "discrete"), None, None, None, None, None, str(exc))
-                for s in task.scores]
+    except SimulationError as exc:  # a pilot the aircraft throws off is a row of the report
+        return [Row(label, s, pred.rms(s), pred.rms(s, "discrete"), _rms(linear[s]), None, None, None, None, None,
+                    f"{note}; nonlinear: {exc}" if note else str(exc)) for s in task.scores]
     los = lin.rms()
     rows = []
     for s in task.scores:
         est = mean_ci(scores[s] ** 2)
         lo, hi = est.interval()
         los_key = {"mu_error_deg": "mu_deg", "lambda_deg": "lambda_deg"}.get(s)
-        rows.append(Row(label, s, pred.rms(s), pred.rms(s, "discrete"), float(np.sqrt(est.mean)),
-                        float(np.sqrt(max(lo, 0.0))), float(np.sqrt(hi)), float(np.sqrt(np.mean(drift[s] ** 2))),
-                        los.get(los_key) if los_key else None))
+        rows.append(Row(label, s, pred.rms(s), pred.rms(s, "discrete"), _rms(linear[s]), float(np.sqrt(est.mean)),
+                        float(np.sqrt(max(lo, 0.0))), float(np.sqrt(hi)), _rms(drift[s]),
+                        los.get(los_key) if los_key else None, note))
     return rows
+
+
+def _rms(per_replica: np.ndarray | None) -> float | None:
+    """The RMS across replicas of per-replica RMS scores (sqrt of the mean mean square)."""
+    return None if per_replica is None else float(np.sqrt(np.mean(per_replica ** 2)))
 
 
 def _f(x: float | None) -> str:
@@ -133,24 +159,29 @@ def report(out: Path, task_path: Path | None = None, progress: bool = True, n: i
     md, table = out / "nonlinear_gap.md", out / "nonlinear_gap.csv"
     lines = [f"# The nonlinear pursuit against its linearisation ({path.name}, {n} replicas, seed {seed}, "
              f"{time.perf_counter() - t0:.0f} s)", "",
-             "linear: the pilot's prediction (continuous) and the exact discrete loop on the design model; nonlinear: "
+             "linear: the pilot's prediction (continuous) and the exact discrete loop on the design model; linearised: the "
+             "design model flown as the vehicle over the same run, replicas and seed; nonlinear: "
              "Monte Carlo of the JSBSim aircraft [95 % CI]; drift: the same with the reticle still; LOS lin. error: "
              "RMS of the exact LOS error minus the design model's output at the same state.", "",
-             "| case | score | continuous | discrete | nonlinear [95 % CI] | nonlinear / discrete | drift | LOS lin. error |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| case | score | continuous | discrete | linearised, same run | nonlinear [95 % CI] | nonlinear / linearised "
+             "| drift | LOS lin. error |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.nonlinear is None:
-            lines.append(f"| {r.case} | {r.score} | {_f(r.continuous)} | {_f(r.discrete)} | did not finish: {r.note} | | | |")
+            lines.append(f"| {r.case} | {r.score} | {_f(r.continuous)} | {_f(r.discrete)} | {_f(r.linearised)} "
+                         f"| did not finish: {r.note} | | | |")
             continue
-        ratio = f"{r.nonlinear / r.discrete:.2f}" if r.discrete else ""
-        lines.append(f"| {r.case} | {r.score} | {_f(r.continuous)} | {_f(r.discrete)} | {r.nonlinear:.4g} "
-                     f"[{r.low:.4g}, {r.high:.4g}] | {ratio} | {_f(r.drift)} | {_f(r.los_error)} |")
+        ratio = f"{r.nonlinear / r.linearised:.2f}" if r.linearised else ""
+        lines.append(f"| {r.case} | {r.score} | {_f(r.continuous)} | {_f(r.discrete)} | {_f(r.linearised)} | "
+                     f"{r.nonlinear:.4g} [{r.low:.4g}, {r.high:.4g}] | {ratio} | {_f(r.drift)} | {_f(r.los_error)} |")
     md.write_text("\n".join(lines) + "\n")
     with table.open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["case", "score", "continuous", "discrete", "nonlinear", "ci_low", "ci_high", "drift", "los_error", "note"])
+        w.writerow(["case", "score", "continuous", "discrete", "linearised", "nonlinear", "ci_low", "ci_high", "drift",
+                    "los_error", "note"])
         for r in rows:
-            w.writerow([r.case, r.score, r.continuous, r.discrete, r.nonlinear, r.low, r.high, r.drift, r.los_error, r.note])
+            w.writerow([r.case, r.score, r.continuous, r.discrete, r.linearised, r.nonlinear, r.low, r.high, r.drift,
+                        r.los_error, r.note])
     if progress:
         print("\n".join(lines))
     return [md, table]

@@ -11,6 +11,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from ...config import did_you_mean
 from ...errors import ConfigError, SimulationError
 
 try:
@@ -49,8 +50,16 @@ class _Collect(jsbsim.FGLogger if jsbsim else object):
 LOG = _Collect() if jsbsim else None
 
 
+#: JSBSim's integrators for the body rates and the attitude: Adams-Bashforth 3 (JSBSim's default, rectangular
+#: Euler, lags the attitude half a step at 100 Hz: 5.8 % of a doublet's LOS response against the exact ZOH
+#: of the linearisation, 1.5 % with these); the translational ones keep JSBSim's defaults (AB2, AB3)
+ROTATIONAL_INTEGRATOR = 4
+
+
 def make_fdm(aircraft: str, dt_s: float):
-    """A JSBSim FDM of a bundled aircraft, stepping dt_s, printing nothing."""
+    """A JSBSim FDM of a bundled aircraft, stepping dt_s, printing nothing, its fuel frozen (the mass stays the
+    trimmed one, as the linearisation's and the study's steady state: the A-4 burns ~1 lb/s, which alone
+    drifts the trimmed turn by 2 deg of LOS in a minute) and its rotational integrators `ROTATIONAL_INTEGRATOR`."""
     if jsbsim is None:
         raise ConfigError("the JSBSim vehicle needs the 'jsbsim' package: pip install jsbsim")
     jsbsim.set_logger(LOG)
@@ -67,9 +76,22 @@ def make_fdm(aircraft: str, dt_s: float):
         import os
         root = os.path.join(fdm.get_root_dir(), "aircraft")
         known = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))
-        raise ConfigError(f"JSBSim has no aircraft {aircraft!r}{': ' + why if why else ''}; bundled: {', '.join(known)}")
+        raise ConfigError(f"JSBSim has no aircraft {aircraft!r}{did_you_mean(aircraft, known)}"
+                          f"{': ' + why if why else ''}; bundled: {', '.join(known)}")
     fdm.set_dt(dt_s)
+    fdm["propulsion/fuel_freeze"] = 1
+    fdm["simulation/integrator/rate/rotational"] = ROTATIONAL_INTEGRATOR
+    fdm["simulation/integrator/position/rotational"] = ROTATIONAL_INTEGRATOR
     return fdm
+
+
+def check_properties(fdm, properties: dict[str, str]) -> None:
+    """One ConfigError for the first property (what -> name) the loaded aircraft does not have (JSBSim would make
+    a new one, and a command written there would drive nothing)."""
+    pm = fdm.get_property_manager()
+    for what, name in properties.items():
+        if pm.get_node(name, False) is None:
+            raise ConfigError(f"{what}: JSBSim's {fdm.get_model_name()} has no property {name!r}")
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 States are perturbations from trim, x = [u v w p q r phi theta psi' n' e' d'] (ft/s, rad/s, rad, ft):
 body velocity and rates relative to the earth, Euler angles with the heading taken in the frame turning
 at the nominal rate Omega (psi' = psi - Omega t), and the pursuer's position in that frame (origin at
-its start, flat earth). There the trimmed turn is an equilibrium and the pursuit time-invariant:
+its start, flat earth, not rotating). There the trimmed turn is an equilibrium and the pursuit
+time-invariant:
 
     [u v w p q r]'  = the FDM's body accelerations at the state (JSBSim run_ic, as FGTrim evaluates
                       them), commands = trim + gain x stick, throttle by the vehicle's speed law;
@@ -61,16 +62,17 @@ class PursuitFunction:
             self.target_position = self.centre + rot @ (-self.centre)
             self.target_velocity = self._spin(self.target_position - self.centre)
         self.n_outputs = len(OUTPUTS) + len(vehicle.spec.controls)
-        # the reticle where this flat-earth model puts the target at trim (within 0.003 deg of the vehicle's,
-        # whose round earth differs), so that the model's LOS errors are 0 at its operating point as the vehicle's
-        self.reticle_rad = (0.0, 0.0)
+        # the LOS errors and rates where this flat, non-rotating model puts the target at trim (within 0.003 deg and
+        # 0.002 deg/s of the vehicle's, whose round rotating earth differs): taken off, so that the model's LOS
+        # outputs are 0 at its operating point, as the vehicle's are
+        self.nominal = np.zeros(4)
         fdm = vehicle._design_fdm
         fdm.set_trim_status(True)
         try:
             _, y = self(np.zeros(len(STATES)), np.zeros(len(vehicle.spec.controls)))
         finally:
             fdm.set_trim_status(False)
-        self.reticle_rad = (y[0] / DEG, y[1] / DEG)
+        self.nominal = y[:4].copy()
 
     def _spin(self, r: np.ndarray) -> np.ndarray:
         """Omega z x r (z down)."""
@@ -92,7 +94,9 @@ class PursuitFunction:
         for e in v._engines:
             commands[e] = throttle
         fdm = v._design_fdm
-        set_state(fdm, FlightState(u, vv, w, p, q, r, phi, theta, s0.psi + psi_turn, s0.altitude_ft - position[2],
+        # the FDM at the trimmed heading: its accelerations depend on the heading only through the rotating
+        # earth's Coriolis force, which in the turning frame is a forcing at the turn rate, not a state feedback
+        set_state(fdm, FlightState(u, vv, w, p, q, r, phi, theta, s0.psi, s0.altitude_ft - position[2],
                                    s0.latitude_rad, s0.longitude_rad), commands)
         acc = accelerations(fdm)
         sf, cf, tt, ct = math.sin(phi), math.cos(phi), math.tan(theta), math.cos(theta)
@@ -103,9 +107,10 @@ class PursuitFunction:
         xdot = np.concatenate([acc, euler_rates, position_rate])
         d = c_bt @ (self.target_position - position)
         mu, lam, rng, mu_rate, lam_rate = line_of_sight(d, c_bt @ self.target_velocity - velocity, np.array([p, q, r]))
-        y = np.array([(mu - self.reticle_rad[0]) * DEG, (lam - self.reticle_rad[1]) * DEG, mu_rate * DEG, lam_rate * DEG, rng, vt,
+        y = np.array([mu * DEG, lam * DEG, mu_rate * DEG, lam_rate * DEG, rng, vt,
                       math.atan2(w, u) * DEG, math.asin(vv / vt) * DEG, fdm["accelerations/Nz"], p * DEG, q * DEG, r * DEG,
                       phi * DEG, theta * DEG, s0.altitude_ft - position[2], throttle, *stick_commands])
+        y[:4] -= self.nominal
         return xdot, y
 
     def jacobians(self) -> tuple[np.ndarray, ...]:

@@ -93,4 +93,9 @@ def load_pursuit_file(path: str | Path) -> PursuitSpec:
 
 
 def load_jsbsim_vehicle(path: str | Path, dt: float) -> JsbsimVehicle:
-    return JsbsimVehicle(load_pursuit_file(path), dt)
+    spec = load_pursuit_file(path)
+    try:
+        return JsbsimVehicle(spec, dt)
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text if text.startswith(spec.path) else f"{spec.path}: {text}") from None

@@ -3,8 +3,13 @@
 `PrescribedTarget` is seed 000 Appendix B's target: "the target flies a constant circular path", at the
 nominal rotation rate of both aircraft, its orientation differing from the nominal pursuer's "only in
 (earth-based) heading". Here it flies the pursuer's trimmed turn itself, `lead_rad` ahead on the same
-circle, so that its range is `range_ft` (chord = 2 R sin(lead / 2), R = V / |Omega|) and an undisturbed
-pursuer holding trim keeps it fixed in its sight.
+path, so that its range is `range_ft` (chord = 2 R sin(lead / 2), R = V_h / |Omega|) and an undisturbed
+pursuer holding trim keeps it fixed in its sight. The path is the trimmed turn's own kinematics on the
+ellipsoid: ground speed V_h, track chi' = Omega relative to local north, height h0,
+
+    lat' = V_h cos(chi) / (R_M(lat) + h0),   lon' = V_h sin(chi) / ((R_N(lat) + h0) cos(lat)),
+
+integrated by RK4 at `STEP_S`; the target starts lead / |Omega| along it (straight flight: range / V_h).
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ import numpy as np
 from ...errors import ConfigError
 from . import earth
 from .trim import Trim
+
+#: the integration step of the target's path (s): RK4 at 0.01 s on a 5,000 ft circle
+STEP_S = 0.01
 
 
 class Target(Protocol):
@@ -38,17 +46,16 @@ class Target(Protocol):
 
 
 class PrescribedTarget:
-    """The pursuer's trimmed circle flown `lead_rad` ahead (Appendix B: a steady rotation at the nominal
-    turn rate): in the tangent plane at the pursuer's start, north-east position
-    c + Rz(Omega t + s lead) (0 - c), c the circle's centre, s the turn's sign, at the trim altitude;
-    north-east offsets map to latitude and longitude by the ellipsoid's radii at that altitude."""
+    """The pursuer's trimmed path flown `lead_rad` ahead (Appendix B: a steady rotation at the nominal turn
+    rate), its attitude the trimmed pursuer's with the heading following the track."""
 
     name = "prescribed"
 
     def __init__(self, trim: Trim, range_ft: float):
         s = trim.state
         self.omega = trim.turn_rate_rad_s
-        # the trimmed velocity's north-east components, and the circle's centre from the start point
+        # the trimmed velocity's north-east components, and the circle's centre from the start point (flat:
+        # what the design model uses)
         v_ned = earth.body_from_ned(s.phi, s.theta, s.psi).T @ np.array([s.u, s.v, s.w])
         speed = math.hypot(v_ned[0], v_ned[1])
         self.range_ft = range_ft
@@ -56,57 +63,65 @@ class PrescribedTarget:
         if self.omega == 0.0:  # straight flight: the target range_ft ahead on the same track
             self.radius_ft, self.lead_rad = math.inf, 0.0
             self._track = (v_ned[0] / speed, v_ned[1] / speed, speed)
+            lead_s = range_ft / speed
         else:
             self.radius_ft = speed / abs(self.omega)
             if range_ft >= 2 * self.radius_ft:
                 raise ConfigError(f"a range of {range_ft:g} ft does not fit on a turn of radius {self.radius_ft:.0f} ft")
             self.lead_rad = 2 * math.asin(range_ft / (2 * self.radius_ft))
             self.centre_ne = np.array([-v_ned[1], v_ned[0]]) / self.omega
-        self.lat0, self.lon0, self.h0 = s.latitude_rad, s.longitude_rad, s.altitude_ft
-        r_m, r_n = earth.radii_ft(self.lat0)
-        self._per_ft = (1.0 / (r_m + self.h0), 1.0 / ((r_n + self.h0) * math.cos(self.lat0)))
-        self._attitude = (s.phi, s.theta, s.psi + self.sign * self.lead_rad)
+            lead_s = self.lead_rad / abs(self.omega)
+        self.h0 = s.altitude_ft
+        self._speed = speed
+        chi0 = math.atan2(v_ned[1], v_ned[0])
+        self._crab = s.psi - chi0  # heading minus track, held
+        self._attitude = (s.phi, s.theta)
+        self._start = self._integrate(np.array([s.latitude_rad, s.longitude_rad, chi0]), lead_s)
         self.reset()
+
+    def _rate(self, lat: float, chi: float) -> tuple[float, float, float]:
+        w2 = 1.0 - earth.E2 * math.sin(lat) ** 2
+        r_n = earth.A_FT / math.sqrt(w2)
+        r_m = r_n * (1.0 - earth.E2) / w2
+        return (self._speed * math.cos(chi) / (r_m + self.h0),
+                self._speed * math.sin(chi) / ((r_n + self.h0) * math.cos(lat)), self.omega)
+
+    def _integrate(self, y: np.ndarray, t_s: float) -> np.ndarray:
+        """(lat, lon, chi) after t_s along the path, by RK4 steps of at most STEP_S (scalar arithmetic: one
+        target, every tick)."""
+        n = max(1, math.ceil(t_s / STEP_S))
+        h = t_s / n
+        lat, lon, chi = (float(v) for v in y)
+        for _ in range(n):
+            a1, b1, c1 = self._rate(lat, chi)
+            a2, b2, c2 = self._rate(lat + h / 2 * a1, chi + h / 2 * c1)
+            a3, b3, c3 = self._rate(lat + h / 2 * a2, chi + h / 2 * c2)
+            a4, b4, c4 = self._rate(lat + h * a3, chi + h * c3)
+            lat, lon, chi = (lat + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4), lon + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4),
+                             chi + h / 6 * (c1 + 2 * c2 + 2 * c3 + c4))
+        return np.array([lat, lon, chi])
 
     def reset(self) -> None:
         self.t_s = 0.0
+        self._y = self._start
         self._now = self._ecef()
 
     def advance(self, dt_s: float) -> None:
         self.t_s += dt_s
+        self._y = self._integrate(self._y, dt_s)
         self._now = self._ecef()
 
     def ecef(self) -> tuple[np.ndarray, np.ndarray]:
         return self._now
 
     def _ecef(self) -> tuple[np.ndarray, np.ndarray]:
-        """The circle's point and velocity now (scalar arithmetic: one target, every tick)."""
-        if self.omega == 0.0:
-            dn, de, speed = self._track
-            along = self.range_ft + speed * self.t_s
-            north, east, north_rate, east_rate = dn * along, de * along, dn * speed, de * speed
-        else:
-            a = self.omega * self.t_s + self.sign * self.lead_rad
-            ca, sa = math.cos(a), math.sin(a)
-            cn, ce = self.centre_ne
-            on, oe = -(ca * cn - sa * ce), -(sa * cn + ca * ce)  # Rz(a) (0 - c): the offset from the centre
-            north, east, north_rate, east_rate = cn + on, ce + oe, -self.omega * oe, self.omega * on
-        lat = self.lat0 + north * self._per_ft[0]
-        lon = self.lon0 + east * self._per_ft[1]
-        lat_rate, lon_rate = north_rate * self._per_ft[0], east_rate * self._per_ft[1]
-        sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
-        w = math.sqrt(1.0 - earth.E2 * sl * sl)
-        r_n = earth.A_FT / w
-        r_m = r_n * (1.0 - earth.E2) / (w * w)
-        h = self.h0
-        position = np.array([(r_n + h) * cl * co, (r_n + h) * cl * so, (r_n * (1.0 - earth.E2) + h) * sl])
-        vn, ve = (r_m + h) * lat_rate, (r_n + h) * cl * lon_rate  # north and east speeds
-        velocity = np.array([-sl * co * vn - so * ve, -sl * so * vn + co * ve, cl * vn])
-        return position, velocity
+        lat, lon, chi = self._y
+        north, east, _ = earth.ned_from_ecef(lat, lon)
+        velocity = self._speed * (math.cos(chi) * north + math.sin(chi) * east)
+        return earth.ecef_ft(lat, lon, self.h0), velocity
 
     def euler_rad(self) -> np.ndarray:
-        roll, pitch, yaw = self._attitude
-        return np.array([roll, pitch, yaw + self.omega * self.t_s])
+        return np.array([*self._attitude, self._y[2] + self._crab])
 
     def parameters(self) -> dict:
         return {"kind": self.name, "range_ft": self.range_ft, "lead_rad": self.lead_rad,

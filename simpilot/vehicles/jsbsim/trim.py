@@ -1,16 +1,20 @@
 """Trim of a steady level turn (or straight flight): JSBSim's own trim, polished or replaced by least squares.
 
 A steady coordinated level turn at bank phi = s acos(1/n) (s = -1 left, +1 right) and true airspeed V
-turns at Omega = g tan(phi) / V about the local vertical, so the body rates are
-(p, q, r) = Omega (-sin theta, sin phi cos theta, cos phi cos theta). Its trim zeroes the six body
-accelerations and the climb rate over (alpha, beta, theta, elevator, aileron, rudder, throttle).
+turns at Omega = g tan(phi) / V about the local vertical. JSBSim's body rates are relative to the earth
+(ECEF), and the local level frame turns relative to it at the transport rate
+omega_en = (V_E / (R_N + h), -V_N / (R_M + h), -V_E tan(lat) / (R_N + h)) as the aircraft moves, so
+(p, q, r) = C_bn (Omega z + omega_en). Its trim zeroes the six body accelerations and the climb rate
+over (alpha, beta, theta, elevator, aileron, rudder, throttle).
 
 JSBSim's FGTrim (mode 5, TURN; mode 1, FULL, when n = 1) is tried first; its result is polished by
-scipy's least_squares on the same FDM evaluations (FGTrim stops at 1e-3 ft/s^2, which leaves the
-turn drifting). Where FGTrim refuses the turn (it does for JSBSim's f15, f16, f22 and F4N here), the
-least squares start from the straight-flight trim: the documented fallback. Either way the solution
-must zero the residuals to `TOLERANCE` with every command inside its range, or the trim fails with
-one message saying which limit stopped it.
+scipy's least_squares on the same FDM evaluations, to 1e-12 where FGTrim stops at 1e-3 ft/s^2, so that
+the linearisation's x = 0 is an equilibrium to that precision. Where FGTrim refuses the turn (it does
+for JSBSim's f15, f16, f22 and F4N here), the least squares start from a straight-flight guess: the
+documented fallback. Either way the solution must zero the residuals to `TOLERANCE` with every command
+inside its range, or the trim fails with one message saying which limit stopped it. What no trim holds:
+the rotating earth's Coriolis force turns with the heading (+-0.08 ft/s^2 vertical at the turn rate
+for the A-4 at 37 deg N).
 """
 
 from __future__ import annotations
@@ -22,9 +26,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ...errors import SimulationError
+from . import earth
 from .fdm import LOG, FlightState, accelerations, set_state, start_engines, throttles
 
-#: largest residual of a trim: ft/s^2, 0.01 x rad/s^2 and ft/s (climb rate)
+#: largest residual of a trim: ft/s^2, ARM_FT x rad/s^2 and ft/s (climb rate), all read as ft/s^2
 TOLERANCE = 1e-7
 #: angular accelerations weighted as translational ones at this arm (ft)
 ARM_FT = 100.0
@@ -62,8 +67,14 @@ class Trim:
     beta_deg: float
 
 
-def _rates(omega: float, phi: float, theta: float) -> tuple[float, float, float]:
-    return -omega * math.sin(theta), omega * math.sin(phi) * math.cos(theta), omega * math.cos(phi) * math.cos(theta)
+def turn_rates(omega: float, phi: float, theta: float, psi: float, velocity_body, lat_rad: float,
+               h_ft: float) -> np.ndarray:
+    """(p, q, r) relative to the earth of a turn at Omega about the local vertical: C_bn (Omega z + omega_en)."""
+    c_bn = earth.body_from_ned(phi, theta, psi)
+    vn, ve, _ = c_bn.T @ np.asarray(velocity_body, float)
+    r_m, r_n = earth.radii_ft(lat_rad)
+    transport = np.array([ve / (r_n + h_ft), -vn / (r_m + h_ft), -ve * math.tan(lat_rad) / (r_n + h_ft)])
+    return c_bn @ (np.array([0.0, 0.0, omega]) + transport)
 
 
 def trim(fdm, condition: Condition, surfaces: tuple[str, str, str]) -> Trim:
@@ -104,9 +115,9 @@ def trim(fdm, condition: Condition, surfaces: tuple[str, str, str]) -> Trim:
 
     def state_of(z) -> FlightState:
         alpha, beta, theta = z[:3]
-        p, q, r = _rates(omega, phi, theta)
-        return FlightState(vt * math.cos(alpha) * math.cos(beta), vt * math.sin(beta), vt * math.sin(alpha) * math.cos(beta),
-                           p, q, r, phi, theta, psi, condition.altitude_ft, lat, lon)
+        velocity = (vt * math.cos(alpha) * math.cos(beta), vt * math.sin(beta), vt * math.sin(alpha) * math.cos(beta))
+        p, q, r = turn_rates(omega, phi, theta, psi, velocity, lat, condition.altitude_ft)
+        return FlightState(*velocity, p, q, r, phi, theta, psi, condition.altitude_ft, lat, lon)
 
     def commands_of(z) -> dict[str, float]:
         return {**held, **dict(zip(controls, map(float, [*z[3:6], *([z[6]] * len(engines))])))}
@@ -133,7 +144,7 @@ def trim(fdm, condition: Condition, surfaces: tuple[str, str, str]) -> Trim:
         raise SimulationError(
             f"trim failed: {fdm.get_model_name()} cannot hold a {condition.load_factor:g} g level turn at "
             f"{condition.altitude_ft:g} ft, {condition.calibrated_airspeed_kt:g} KCAS (acceleration "
-            f"{worst:.3g} left at alpha {math.degrees(sol.x[0]):.1f} deg, throttle {sol.x[6]:.3f}{why})")
+            f"{worst:.3g} ft/s^2 left at alpha {math.degrees(sol.x[0]):.1f} deg, throttle {sol.x[6]:.3f}{why})")
     state = state_of(sol.x)
     set_state(fdm, state, commands_of(sol.x))
     return Trim(state, commands_of(sol.x), vt, omega, method, worst, fdm["accelerations/Nz"],

@@ -24,7 +24,7 @@ from ...errors import SimulationError
 from ...plant import VehicleModel
 from ...signals import Signal
 from . import earth
-from .fdm import make_fdm, set_state, start_engines, throttles
+from .fdm import check_properties, make_fdm, set_state, start_engines, throttles
 from .geometry import line_of_sight
 from .target import PrescribedTarget, Target
 from .trim import Condition, trim
@@ -97,7 +97,7 @@ OUTPUTS = (
     ("phi_deg", "deg", "bank angle"),
     ("theta_deg", "deg", "pitch attitude"),
     ("altitude_ft", "ft", "altitude above sea level"),
-    ("throttle_norm", "1", "throttle command of the speed law"),
+    ("throttle_norm", "1", "throttle command of the speed law, held over the next tick"),
 )
 POSE_SIGNALS = tuple((f"{body}_{axis}", unit, f"{body}'s {what} (3-D viewing; local frame at the pursuer's start)")
                      for body in ("pursuer", "target")
@@ -129,6 +129,9 @@ class JsbsimVehicle:
         self.name = spec.name
         self.fdm_dt_s = dt_s / spec.substeps
         self._design_fdm = make_fdm(spec.aircraft, self.fdm_dt_s)
+        check_properties(self._design_fdm, {
+            **{f"{spec.path}: [jsbsim.fdm.surfaces] {k}": p for k, p in zip(("elevator", "aileron", "rudder"), spec.surfaces)},
+            **{f"{spec.path}: [[jsbsim.controls]] {c.signal.name}": c.property for c in spec.controls}})
         self.trim = trim(self._design_fdm, spec.condition, spec.surfaces)
         self.target_prescribed = PrescribedTarget(self.trim, spec.range_ft)  # the geometry pilots are designed on
         self.target = make_target(spec, self.target_prescribed, dt_s)
@@ -144,6 +147,7 @@ class JsbsimVehicle:
         s = self.trim.state
         trimmed = self._read_design()[0]
         self._reference = (trimmed[0:3], earth.ned_from_ecef(s.latitude_rad, s.longitude_rad))  # the start, in ECEF
+        self._altitude0 = trimmed[_I["h-sl-ft"]]
         self._throttle0 = self.trim.commands[self._engines[0]]
         self._gains = np.array([c.per_unit for c in spec.controls])
         self._trim_commands = np.array([self.trim.commands.get(c.property, 0.0) for c in spec.controls])
@@ -197,7 +201,7 @@ class JsbsimVehicle:
         self.target.reset()
         self._t_s = 0.0
         self._read = np.array([[node.get_double_value() for node in nodes[2]] for nodes in self._nodes])
-        self._throttle = np.full(n_replicas, self._throttle0)
+        self._throttle = self._speed_law(self._read)
         self._y = self._outputs_of(self._read)
 
     def close(self) -> None:
@@ -212,9 +216,6 @@ class JsbsimVehicle:
 
     def advance(self, u: np.ndarray, w: np.ndarray) -> None:
         commands = _unit(self._trim_commands + self._gains * u)
-        vt = self._read[:, _I["vt-fps"]]
-        self._throttle = np.minimum(np.maximum(
-            self._throttle0 - self.spec.speed_gain_per_ft_s * (vt - self.trim.true_airspeed_ft_s), 0.0), 1.0)
         substeps = self.spec.substeps
         for i, (fdm, (control_nodes, throttle_nodes, read_nodes)) in enumerate(zip(self._fdms, self._nodes)):
             for node, value in zip(control_nodes, commands[i]):
@@ -227,7 +228,14 @@ class JsbsimVehicle:
         self.target.advance(self.dt)
         self._t_s += self.dt
         self._check(self._read)
+        self._throttle = self._speed_law(self._read)
         self._y = self._outputs_of(self._read)
+
+    def _speed_law(self, r: np.ndarray) -> np.ndarray:
+        """The throttle held over the next tick: trim - K_V (V - V_trim), in [0, 1]."""
+        vt = r[:, _I["vt-fps"]]
+        return np.minimum(np.maximum(
+            self._throttle0 - self.spec.speed_gain_per_ft_s * (vt - self.trim.true_airspeed_ft_s), 0.0), 1.0)
 
     def _check(self, r: np.ndarray) -> None:
         """One SimulationError for the first replica that is not finite, low, fast or stalled."""
@@ -288,21 +296,24 @@ class JsbsimVehicle:
     # ---------------------------------------------------------------- models
     def design_state(self) -> np.ndarray:
         """Every replica's state now in the design model's coordinates (`linearise.STATES`): perturbations from
-        trim, heading and position in the frame turning at the nominal rate about the trimmed circle's centre
-        (flat: the position is the start's local north-east-down one, the heading JSBSim's); (n_replicas, 12)."""
+        trim, heading and position in the frame turning at the nominal rate about the trimmed circle's centre.
+        The position is taken on the ellipsoid as the model's flat frame would see it (north = dlat (R_M + h0),
+        east = dlon (R_N + h0) cos lat0, down = h0 - h), so the earth's curvature is not read as a state
+        error; the heading is JSBSim's, to local north; (n_replicas, 12)."""
         r, s, omega = self._read, self.trim.state, self.trim.turn_rate_rad_s
-        origin, c_ref = self._reference
-        position = (r[:, 0:3] - origin) @ c_ref.T
+        r_m, r_n = earth.radii_ft(s.latitude_rad)
+        north = (r[:, _I["lat-geod-rad"]] - s.latitude_rad) * (r_m + s.altitude_ft)
+        east = (r[:, _I["long-gc-rad"]] - s.longitude_rad) * (r_n + s.altitude_ft) * math.cos(s.latitude_rad)
         a = -omega * self._t_s  # Rz(-Omega t) about the centre
         centre = self.target_prescribed.centre_ne if omega else np.zeros(2)
-        ne = position[:, :2] - centre
+        ne = np.stack([north, east], axis=1) - centre
         turned = centre + ne @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
         heading = np.angle(np.exp(1j * (r[:, 7] - s.psi - omega * self._t_s)))
         x = np.empty((r.shape[0], 12))
         x[:, 0:3] = r[:, 8:11] - (s.u, s.v, s.w)
         x[:, 3:6] = r[:, 11:14] - (s.p, s.q, s.r)
         x[:, 6], x[:, 7], x[:, 8] = r[:, 5] - s.phi, r[:, 6] - s.theta, heading
-        x[:, 9:11], x[:, 11] = turned, position[:, 2]
+        x[:, 9:11], x[:, 11] = turned, self._altitude0 - r[:, _I["h-sl-ft"]]
         return x
 
     def design_model(self) -> VehicleModel:
