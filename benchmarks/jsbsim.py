@@ -24,7 +24,7 @@ from simpilot.loop import Loop  # noqa: E402
 from simpilot.runner import run_scores  # noqa: E402
 from simpilot.sinks.scores import ScoreAccumulator  # noqa: E402
 from simpilot.task import load_task  # noqa: E402
-from simpilot.vehicles.jsbsim.fdm import set_state, start_engines  # noqa: E402
+from simpilot.vehicles.jsbsim.fdm import make_fdm, set_state, start_engines  # noqa: E402
 
 TASK = Path(__file__).resolve().parents[1] / "tasks" / "a4_windup_turn.toml"
 
@@ -36,7 +36,7 @@ def loop_run(task, pilot, n: int, duration: float) -> tuple[float, float]:
     t0 = time.perf_counter()
     loop.run(n_replicas=n, seed=0, duration_s=duration, sinks=(ScoreAccumulator(task.scores, task.signals, 0),))
     wall = time.perf_counter() - t0
-    fdms = [vehicle._new_replica()[0] for _ in range(n)]
+    fdms = [make_fdm(vehicle.spec.aircraft, vehicle.fdm_dt_s) for _ in range(n)]
     for fdm in fdms:
         set_state(fdm, vehicle.trim.state, vehicle.trim.commands)
         start_engines(fdm)

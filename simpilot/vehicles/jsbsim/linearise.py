@@ -85,13 +85,12 @@ class PursuitFunction:
         phi, theta, psi_turn = s0.phi + x[6], s0.theta + x[7], x[8]
         position = x[9:12]
         vt = math.sqrt(u * u + vv * vv + w * w)
-        throttle = v._throttle0 - (v.spec.speed_gain_per_ft_s * (vt - v.trim.true_airspeed_ft_s) if self.speed_law else 0.0)
-        throttle = min(max(throttle, 0.0), 1.0)
+        throttle = float(v.throttle_for(np.array([vt if self.speed_law else v.trim.true_airspeed_ft_s]))[0])
         commands = dict(v.trim.commands)
-        stick_commands = np.clip(v._trim_commands + v._gains * stick, -1.0, 1.0)
+        stick_commands = v.stick_commands(stick)
         for c, value in zip(v.spec.controls, stick_commands):
             commands[c.property] = float(value)
-        for e in v._engines:
+        for e in v.throttles:
             commands[e] = throttle
         fdm = v._design_fdm
         # the FDM at the trimmed heading: its accelerations depend on the heading only through the rotating

@@ -208,14 +208,19 @@ class JsbsimVehicle:
         """The replicas' FDMs are released."""
         self._fdms, self._nodes = [], []
 
+    @property
+    def throttles(self) -> tuple[str, ...]:
+        """The throttle command of every engine (the speed law sets them all)."""
+        return self._engines
+
     # ---------------------------------------------------------------- stepping
     def outputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         y = self._y
-        y[:, len(OUTPUTS):len(OUTPUTS) + len(self._gains)] = _unit(self._trim_commands + self._gains * u)
+        y[:, len(OUTPUTS):len(OUTPUTS) + len(self._gains)] = self.stick_commands(u)
         return y[:, self._observed]
 
     def advance(self, u: np.ndarray, w: np.ndarray) -> None:
-        commands = _unit(self._trim_commands + self._gains * u)
+        commands = self.stick_commands(u)
         substeps = self.spec.substeps
         for i, (fdm, (control_nodes, throttle_nodes, read_nodes)) in enumerate(zip(self._fdms, self._nodes)):
             for node, value in zip(control_nodes, commands[i]):
@@ -232,10 +237,17 @@ class JsbsimVehicle:
         self._y = self._outputs_of(self._read)
 
     def _speed_law(self, r: np.ndarray) -> np.ndarray:
-        """The throttle held over the next tick: trim - K_V (V - V_trim), in [0, 1]."""
-        vt = r[:, _I["vt-fps"]]
+        """The throttle held over the next tick, from the replicas' airspeed now."""
+        return self.throttle_for(r[:, _I["vt-fps"]])
+
+    def stick_commands(self, stick: np.ndarray) -> np.ndarray:
+        """The JSBSim commands of pilot inputs (n, m): trim + gain x input, clipped to [-1, 1]."""
+        return _unit(self._trim_commands + self._gains * stick)
+
+    def throttle_for(self, airspeed_ft_s: np.ndarray) -> np.ndarray:
+        """The speed law: trim - K_V (V - V_trim), clipped to [0, 1]."""
         return np.minimum(np.maximum(
-            self._throttle0 - self.spec.speed_gain_per_ft_s * (vt - self.trim.true_airspeed_ft_s), 0.0), 1.0)
+            self._throttle0 - self.spec.speed_gain_per_ft_s * (airspeed_ft_s - self.trim.true_airspeed_ft_s), 0.0), 1.0)
 
     def _check(self, r: np.ndarray) -> None:
         """One SimulationError for the first replica that is not finite, low, fast or stalled."""
