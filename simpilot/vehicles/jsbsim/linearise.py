@@ -51,7 +51,7 @@ class PursuitFunction:
         self.s0, self.omega = t.state, t.turn_rate_rad_s
         target = vehicle.target_prescribed
         if self.omega == 0.0:  # straight flight: the target range_ft ahead, at the pursuer's velocity
-            dn, de, speed = target._track
+            dn, de, speed = target.track
             self.centre = np.zeros(3)
             self.target_position = target.range_ft * np.array([dn, de, 0.0])
             self.target_velocity = speed * np.array([dn, de, 0.0])

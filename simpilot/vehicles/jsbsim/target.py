@@ -62,7 +62,7 @@ class PrescribedTarget:
         self.sign = math.copysign(1.0, self.omega)
         if self.omega == 0.0:  # straight flight: the target range_ft ahead on the same track
             self.radius_ft, self.lead_rad = math.inf, 0.0
-            self._track = (v_ned[0] / speed, v_ned[1] / speed, speed)
+            self.track = (v_ned[0] / speed, v_ned[1] / speed, speed)  # north, east direction cosines, ground speed
             lead_s = range_ft / speed
         else:
             self.radius_ft = speed / abs(self.omega)

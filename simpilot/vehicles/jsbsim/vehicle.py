@@ -139,7 +139,6 @@ class JsbsimVehicle:
         self.exogenous_signals: tuple[Signal, ...] = ()
         commands = tuple((f"{c.property.split('/')[-1].replace('-', '_')}", "1", f"JSBSim {c.property}")
                          for c in spec.controls)
-        self._command_names = tuple(n for n, _, _ in commands)
         self.output_signals = tuple(Signal(*o) for o in (*OUTPUTS, *commands, *POSE_SIGNALS))
         self.poses = (Pose("pursuer", tuple(n for n, _, _ in POSE_SIGNALS[:6])),
                       Pose("target", tuple(n for n, _, _ in POSE_SIGNALS[6:])))
@@ -153,10 +152,8 @@ class JsbsimVehicle:
         self._trim_commands = np.array([self.trim.commands.get(c.property, 0.0) for c in spec.controls])
         self._fdms: list = []
         self._nodes: list = []
-        self._throttle = np.full(1, self._throttle0)
         lim, a = spec.limits, spec.limits.max_alpha_deg / DEG
         # every READ column must be finite; these must also lie within their limits
-        self._checked_columns = np.arange(len(READ))
         self._lower = np.full(len(READ), -np.inf)
         self._upper = np.full(len(READ), np.inf)
         for name, lo, hi in (("h-agl-ft", lim.floor_ft, np.inf), ("vc-kts", -np.inf, lim.max_calibrated_airspeed_kt),
@@ -251,11 +248,11 @@ class JsbsimVehicle:
 
     def _check(self, r: np.ndarray) -> None:
         """One SimulationError for the first replica that is not finite, low, fast or stalled."""
-        checked = r[:, self._checked_columns]
-        if np.all((checked >= self._lower) & (checked <= self._upper)):  # False for a NaN too
+        within = (r >= self._lower) & (r <= self._upper)  # False for a NaN too
+        if within.all():
             return
         lim = self.spec.limits
-        i = int(np.argmin(np.all((checked >= self._lower) & (checked <= self._upper), axis=1)))
+        i = int(np.argmin(within.all(axis=1)))
         h, vc, mach, alpha = r[i, _I["h-agl-ft"]], r[i, _I["vc-kts"]], r[i, _I["mach"]], abs(r[i, _I["alpha-rad"]]) * DEG
         if not np.isfinite(r[i]).all():
             why = "JSBSim's state is not finite (NaN)"
