@@ -2,8 +2,6 @@
 
 import dataclasses
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -179,11 +177,6 @@ def test_trim_failure_is_one_message():
         JsbsimVehicle(spec, DT)
 
 
-def _cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-c", "import sys; from simpilot.cli import main; sys.exit(main())", *args],
-                          capture_output=True, text=True, cwd=cwd, timeout=120)
-
-
 def run_cli(capsys, *args):
     code = main([str(a) for a in args])
     out, err = capsys.readouterr()
@@ -213,12 +206,12 @@ def test_bad_aircraft_files_give_one_line(capsys, tmp_path, edit, message):
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
-def test_a_short_run_logs_scores_and_poses(tmp_path):
+def test_a_short_run_logs_scores_and_poses(capsys, tmp_path):
     """`simpilot run` on the JSBSim task, unchanged: scores printed, the log has both aircraft's poses."""
     log = tmp_path / "a4.mcap"
-    out = _cli("run", str(TASK), "--pilot", "ocm", "--duration", "22", "--log", str(log))
-    assert out.returncode == 0, out.stderr
-    assert "mu_error_deg" in out.stdout
+    code, out, err = run_cli(capsys, "run", TASK, "--pilot", "ocm", "--duration", "22", "--log", log)
+    assert code == 0, err
+    assert "mu_error_deg" in out
     from mcap.reader import make_reader
     with open(log, "rb") as f:
         summary = make_reader(f).get_summary()

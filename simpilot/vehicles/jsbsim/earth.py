@@ -7,6 +7,8 @@ radius a flat-earth frame would misplace the target by ~2 ft vertically, 0.15 de
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 FT_PER_M = 1.0 / 0.3048
@@ -37,8 +39,9 @@ def ned_from_ecef(lat_rad, lon_rad) -> np.ndarray:
 def radii_ft(lat_rad: float) -> tuple[float, float]:
     """Meridian and prime-vertical radii of curvature (ft) at a latitude: d(north) = R_M d(lat),
     d(east) = R_N cos(lat) d(lon) on the ellipsoid."""
-    s2 = np.sin(lat_rad) ** 2
-    return A_FT * (1 - E2) / (1 - E2 * s2) ** 1.5, A_FT / np.sqrt(1 - E2 * s2)
+    w2 = 1.0 - E2 * math.sin(lat_rad) ** 2
+    r_n = A_FT / math.sqrt(w2)
+    return r_n * (1.0 - E2) / w2, r_n
 
 
 def body_from_ned(roll_rad, pitch_rad, yaw_rad) -> np.ndarray:
@@ -52,32 +55,8 @@ def body_from_ned(roll_rad, pitch_rad, yaw_rad) -> np.ndarray:
     return m
 
 
-#: body_from_ecef's entries as sums of two signed products of three factors of the table
-#: [sin(lat, lon, roll, pitch, yaw), cos(lat, lon, roll, pitch, yaw), 1, 0]
-_SL, _SO, _SF, _ST, _SP, _CL, _CO, _CF, _CT, _CP, _ONE, _ZERO = range(12)
-_TERMS = (  # body_from_ned, row by row (3-2-1 Euler), then ned_from_ecef
-    ((1, _CT, _CP, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((1, _CT, _SP, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((-1, _ST, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((1, _SF, _ST, _CP), (-1, _CF, _SP, _ONE)), ((1, _SF, _ST, _SP), (1, _CF, _CP, _ONE)),
-    ((1, _SF, _CT, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((1, _CF, _ST, _CP), (1, _SF, _SP, _ONE)), ((1, _CF, _ST, _SP), (-1, _SF, _CP, _ONE)),
-    ((1, _CF, _CT, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((-1, _SL, _CO, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((-1, _SL, _SO, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((1, _CL, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((-1, _SO, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((1, _CO, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((0, _ZERO, _ZERO, _ZERO), (0, _ZERO, _ZERO, _ZERO)),
-    ((-1, _CL, _CO, _ONE), (0, _ZERO, _ZERO, _ZERO)), ((-1, _CL, _SO, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-    ((-1, _SL, _ONE, _ONE), (0, _ZERO, _ZERO, _ZERO)),
-)
-_SIGNS = np.array([[t[0] for t in entry] for entry in _TERMS], float)
-_FACTORS = np.array([[t[1:] for t in entry] for entry in _TERMS])
-
-
 def body_from_ecef(angles_rad: np.ndarray) -> np.ndarray:
     """body_from_ned(roll, pitch, yaw) @ ned_from_ecef(lat, lon) for rows (lat, lon, roll, pitch, yaw) of
-    `angles_rad` (n, 5); (n, 3, 3). One gather of trigonometric factors builds both matrices' entries,
-    so a few array operations serve any number of replicas."""
-    n = angles_rad.shape[0]
-    table = np.concatenate([np.sin(angles_rad), np.cos(angles_rad), np.ones((n, 1)), np.zeros((n, 1))], axis=1)
-    entries = (table[:, _FACTORS].prod(axis=-1) * _SIGNS).sum(axis=-1)
-    return entries[:, :9].reshape(n, 3, 3) @ entries[:, 9:].reshape(n, 3, 3)
+    `angles_rad` (n, 5); (n, 3, 3)."""
+    lat, lon, roll, pitch, yaw = angles_rad.T
+    return body_from_ned(roll, pitch, yaw) @ ned_from_ecef(lat, lon)

@@ -7,7 +7,7 @@ FGTrim and FGLinearization do.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -112,12 +112,6 @@ class FlightState:
     latitude_rad: float
     longitude_rad: float
 
-    def vector(self) -> np.ndarray:
-        return np.array([getattr(self, f.name) for f in fields(self)])
-
-    def with_(self, **changes) -> "FlightState":
-        return replace(self, **changes)
-
 
 #: the ic/* property setting each FlightState field; attitude is set before the body velocities (JSBSim
 #: keeps the local-frame velocity when an Euler angle is set) and rates last
@@ -127,13 +121,6 @@ IC_PROPERTIES = (
     ("u", "ic/u-fps"), ("v", "ic/v-fps"), ("w", "ic/w-fps"),
     ("p", "ic/p-rad_sec"), ("q", "ic/q-rad_sec"), ("r", "ic/r-rad_sec"),
 )
-#: the property reading each FlightState field during a run
-STATE_PROPERTIES = {
-    "u": "velocities/u-fps", "v": "velocities/v-fps", "w": "velocities/w-fps",
-    "p": "velocities/p-rad_sec", "q": "velocities/q-rad_sec", "r": "velocities/r-rad_sec",
-    "phi": "attitude/phi-rad", "theta": "attitude/theta-rad", "psi": "attitude/psi-rad",
-    "altitude_ft": "position/h-sl-ft", "latitude_rad": "position/lat-geod-rad", "longitude_rad": "position/long-gc-rad",
-}
 #: body-axis accelerations relative to the earth: ft/s^2, then rad/s^2
 ACCELERATIONS = ("accelerations/udot-ft_sec2", "accelerations/vdot-ft_sec2", "accelerations/wdot-ft_sec2",
                  "accelerations/pdot-rad_sec2", "accelerations/qdot-rad_sec2", "accelerations/rdot-rad_sec2")
@@ -158,10 +145,6 @@ def set_state(fdm, state: FlightState, commands: dict[str, float]) -> None:
         fdm[prop] = value
     if not fdm.run_ic():
         raise SimulationError("JSBSim could not start at the trimmed state")
-
-
-def read_state(fdm) -> FlightState:
-    return FlightState(**{field: fdm[prop] for field, prop in STATE_PROPERTIES.items()})
 
 
 def accelerations(fdm) -> np.ndarray:

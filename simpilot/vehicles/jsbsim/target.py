@@ -80,9 +80,7 @@ class PrescribedTarget:
         self.reset()
 
     def _rate(self, lat: float, chi: float) -> tuple[float, float, float]:
-        w2 = 1.0 - earth.E2 * math.sin(lat) ** 2
-        r_n = earth.A_FT / math.sqrt(w2)
-        r_m = r_n * (1.0 - earth.E2) / w2
+        r_m, r_n = earth.radii_ft(lat)
         return (self._speed * math.cos(chi) / (r_m + self.h0),
                 self._speed * math.sin(chi) / ((r_n + self.h0) * math.cos(lat)), self.omega)
 

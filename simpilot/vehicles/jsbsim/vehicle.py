@@ -162,7 +162,7 @@ class JsbsimVehicle:
         self._model: VehicleModel | None = None
         self.target.reset()
         self.reticle_rad = (0.0, 0.0)
-        mu0, lambda0 = self._geometry(self._read_design())[:2]
+        mu0, lambda0 = self._geometry(trimmed[None])[:2]
         self.reticle_rad = (float(mu0[0]), float(lambda0[0]))  # where the target sits at trim (rad)
         self.observe([sig.name for sig in self.output_signals])
 
