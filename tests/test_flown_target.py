@@ -9,7 +9,8 @@ import pytest
 from simpilot.errors import SimulationError
 from simpilot.vehicles.jsbsim import earth
 from simpilot.vehicles.jsbsim.fdm import make_fdm
-from simpilot.vehicles.jsbsim.flown_target import SURFACES, FlownTarget, geodetic
+from simpilot.vehicles.jsbsim.earth import geodetic
+from simpilot.vehicles.jsbsim.flown_target import SURFACES, FlownTarget
 from simpilot.vehicles.jsbsim.target import PrescribedTarget
 from simpilot.vehicles.jsbsim.trim import Condition, trim
 

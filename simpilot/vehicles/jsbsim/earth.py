@@ -36,6 +36,25 @@ def ned_from_ecef(lat_rad, lon_rad) -> np.ndarray:
     return m
 
 
+def geodetic(position_ft: np.ndarray) -> tuple[float, float, float]:
+    """(latitude rad, longitude rad, height above the WGS84 ellipsoid ft) of an ECEF position (ft): the
+    inverse of `ecef_ft` by fixed-point iteration on the latitude (converges to 1e-15 rad)."""
+    x, y, z = (float(c) for c in position_ft)
+    lon = math.atan2(y, x)
+    rho = math.hypot(x, y)
+    lat = math.atan2(z, rho * (1.0 - E2))
+    h = 0.0
+    for _ in range(20):
+        n = A_FT / math.sqrt(1.0 - E2 * math.sin(lat) ** 2)
+        h = rho / math.cos(lat) - n
+        new = math.atan2(z, rho * (1.0 - E2 * n / (n + h)))
+        if abs(new - lat) < 1e-15:
+            lat = new
+            break
+        lat = new
+    return lat, lon, h
+
+
 def radii_ft(lat_rad: float) -> tuple[float, float]:
     """Meridian and prime-vertical radii of curvature (ft) at a latitude: d(north) = R_M d(lat),
     d(east) = R_N cos(lat) d(lon) on the ellipsoid."""

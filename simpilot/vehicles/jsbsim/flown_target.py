@@ -30,8 +30,8 @@ import numpy as np
 from ...errors import SimulationError
 from . import earth
 from .fdm import make_fdm, set_state, start_engines, throttles
-from .target import PrescribedTarget
-from .trim import Condition, Trim, trim
+from .target import PrescribedTarget, track_minus_heading_rad
+from .trim import Condition, trim
 
 #: JSBSim's standard elevator, aileron and rudder command properties
 SURFACES = ("fcs/elevator-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm")
@@ -73,32 +73,6 @@ _POSE = ("position/ecef-x-ft", "position/ecef-y-ft", "position/ecef-z-ft",
          "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad")
 
 
-def geodetic(position_ft: np.ndarray) -> tuple[float, float, float]:
-    """(latitude rad, longitude rad, height above the WGS84 ellipsoid ft) of an ECEF position (ft): the
-    inverse of `earth.ecef_ft` by fixed-point iteration on the latitude (converges to 1e-15 rad)."""
-    x, y, z = (float(c) for c in position_ft)
-    lon = math.atan2(y, x)
-    rho = math.hypot(x, y)
-    lat = math.atan2(z, rho * (1.0 - earth.E2))
-    h = 0.0
-    for _ in range(20):
-        n = earth.A_FT / math.sqrt(1.0 - earth.E2 * math.sin(lat) ** 2)
-        h = rho / math.cos(lat) - n
-        new = math.atan2(z, rho * (1.0 - earth.E2 * n / (n + h)))
-        if abs(new - lat) < 1e-15:
-            lat = new
-            break
-        lat = new
-    return lat, lon, h
-
-
-def _track_offset_rad(t: Trim) -> float:
-    """The angle from a trim's heading to its ground track: ~alpha sin(phi) in a steep turn, plus sideslip."""
-    s = t.state
-    v_ned = earth.body_from_ned(s.phi, s.theta, s.psi).T @ np.array([s.u, s.v, s.w])
-    return math.remainder(math.atan2(v_ned[1], v_ned[0]) - s.psi, 2 * math.pi)
-
-
 class FlownTarget:
     """`aircraft` flown by the law of the module docstring from the prescribed target's start, stepping
     JSBSim every `dt_s` seconds, `substeps` times per loop tick."""
@@ -113,7 +87,7 @@ class FlownTarget:
         start.reset()
         position, velocity = start.ecef()
         yaw = float(start.euler_rad()[2])
-        lat, lon, _ = geodetic(position)
+        lat, lon, _ = earth.geodetic(position)
         north, east, _ = earth.ned_from_ecef(lat, lon) @ velocity
         track = math.atan2(east, north)
         here = replace(condition, heading_deg=math.degrees(yaw), latitude_deg=math.degrees(lat),
@@ -122,7 +96,7 @@ class FlownTarget:
         try:
             t = trim(fdm, here, SURFACES)
             # re-trimmed at the heading whose ground track is the prescribed target's (module docstring)
-            heading = yaw + math.remainder(track - yaw - _track_offset_rad(t), 2 * math.pi)
+            heading = yaw + math.remainder(track - yaw - track_minus_heading_rad(t.state), 2 * math.pi)
             self.condition = replace(here, heading_deg=math.degrees(heading))
             self.trim = trim(fdm, self.condition, SURFACES)
         except SimulationError as exc:

@@ -45,6 +45,13 @@ class Target(Protocol):
     def close(self) -> None: ...
 
 
+def track_minus_heading_rad(state) -> float:
+    """The angle from a trimmed state's heading to its ground track (~alpha sin(phi) in a steep turn, plus
+    sideslip)."""
+    v_ned = earth.body_from_ned(state.phi, state.theta, state.psi).T @ np.array([state.u, state.v, state.w])
+    return math.remainder(math.atan2(v_ned[1], v_ned[0]) - state.psi, 2 * math.pi)
+
+
 class PrescribedTarget:
     """The pursuer's trimmed path flown `lead_rad` ahead (Appendix B: a steady rotation at the nominal turn
     rate), its attitude the trimmed pursuer's with the heading following the track."""
@@ -73,8 +80,8 @@ class PrescribedTarget:
             lead_s = self.lead_rad / abs(self.omega)
         self.h0 = s.altitude_ft
         self._speed = speed
-        chi0 = math.atan2(v_ned[1], v_ned[0])
-        self._crab = s.psi - chi0  # heading minus track, held
+        self._crab = -track_minus_heading_rad(s)  # heading minus track, held
+        chi0 = s.psi - self._crab
         self._attitude = (s.phi, s.theta)
         self._start = self._integrate(np.array([s.latitude_rad, s.longitude_rad, chi0]), lead_s)
         self.reset()
