@@ -47,20 +47,19 @@ def describing_function(u: np.ndarray, e: np.ndarray, harmonics: np.ndarray) -> 
     return fourier(u, harmonics) / fourier(e, harmonics)
 
 
+def gap_bins(harmonics: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The DFT bins of each gap: strictly between consecutive harmonics, gaps of at least one bin."""
+    return tuple(np.arange(a + 1, b) for a, b in zip(harmonics[:-1], harmonics[1:]) if b - a >= 2)
+
+
 def gap_spectrum(x: np.ndarray, dt: float, harmonics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two-sided PSD (dt / N) |X|^2 averaged over the bins strictly between consecutive forcing
-    harmonics: (gap-centre frequencies rad/s, PSD of each gap, shape (..., n_gaps))."""
+    """Two-sided PSD (dt / N) |X|^2 averaged over each gap's bins (`gap_bins`): (gap-centre frequencies
+    rad/s, PSD of each gap, shape (..., n_gaps))."""
     N = x.shape[-1]
-    X = np.fft.rfft(x, axis=-1)
-    P = dt / N * np.abs(X) ** 2
-    centres, values = [], []
-    for a, b in zip(harmonics[:-1], harmonics[1:]):
-        if b - a < 2:
-            continue
-        inner = np.arange(a + 1, b)
-        centres.append(2 * np.pi * inner.mean() / (N * dt))
-        values.append(P[..., inner].mean(axis=-1))
-    return np.array(centres), np.stack(values, axis=-1)
+    P = dt / N * np.abs(np.fft.rfft(x, axis=-1)) ** 2
+    bins = gap_bins(harmonics)
+    centres = np.array([2 * np.pi * inner.mean() / (N * dt) for inner in bins])
+    return centres, np.stack([P[..., inner].mean(axis=-1) for inner in bins], axis=-1)
 
 
 def interpolate_df(harm_omega: np.ndarray, Y: np.ndarray, omega: np.ndarray) -> np.ndarray:

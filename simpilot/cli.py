@@ -1,4 +1,4 @@
-"""Command line: ``simpilot run | info | predict | montecarlo | compare | recover``.
+"""Command line: ``simpilot run | fly | replay | fit | info | predict | montecarlo | compare | recover``.
 
 Exit codes: 0 done, 1 a Monte Carlo check disagrees, 2 bad input or an error (one line on stderr),
 130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM, 141 the output pipe was closed (``| head``).
@@ -16,14 +16,15 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .commands import compare, info, montecarlo, predict, recover, run
+from .commands import compare, fit, fly, info, montecarlo, predict, recover, replay, run
 from .comparisons import COMPARISONS
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .errors import Interrupted, SimpilotError
+from .cockpit.stick import INPUTS
 from .pilots import PILOTS
 
-COMMANDS = {"run": run.main, "info": info.main, "montecarlo": montecarlo.main, "predict": predict.main,
-            "compare": compare.main, "recover": recover.main}
+COMMANDS = {"run": run.main, "fly": fly.main, "replay": replay.main, "fit": fit.main, "info": info.main,
+            "montecarlo": montecarlo.main, "predict": predict.main, "compare": compare.main, "recover": recover.main}
 EXIT_ERROR, EXIT_PIPE = 2, 128 + signal.SIGPIPE
 #: SIMPILOT_DEBUG=1 lets an unexpected exception show its traceback
 DEBUG = "SIMPILOT_DEBUG"
@@ -117,6 +118,41 @@ def _parser() -> argparse.ArgumentParser:
                    help="log replicas A .. B-1 only (default all)")
     r.add_argument("--no-log", action="store_true", help="write no log")
 
+    r.add_argument("--rerun", action="store_true", help="stream the run live to a Rerun viewer while it flies")
+
+    f = sub.add_parser("fly", help="a person flies a task in a window, by the head-up display, with the stick")
+    f.add_argument("task", type=file_path, help="task TOML file with a [hud] table (or a shipped task's name)")
+    f.add_argument("--input", choices=INPUTS, default="auto",
+                   help="auto (default): a joystick if one is connected, else the mouse and arrow keys; joystick: "
+                        "refuse to start without one; mouse; virtual: a virtual joystick driven by --virtual-pilot")
+    f.add_argument("--virtual-pilot", choices=sorted(PILOTS), default=None,
+                   help="the model pilot that moves the virtual joystick (default ocm; with --input virtual)")
+    f.add_argument("--unpaced", action="store_true", help="a virtual joystick flies as fast as it can")
+    f.add_argument("--stick", type=file_path, default=None,
+                   help="stick file: axis per control, inversion, dead band, travel (default: the shipped stick.toml)")
+    f.add_argument("--duration", type=seconds(True), default=None, help="seconds (default: run-in + window)")
+    f.add_argument("--seed", type=SEED, default=0, help="seed of the run's random generator (default 0)")
+    f.add_argument("--variant", default=None, help="a [variants.NAME] of the task")
+    f.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default=None,
+                   help="override the task's reticle disturbance (`fit` needs the sum of sines)")
+    f.add_argument("--log", type=file_path, default=None,
+                   help="MCAP output (default logs/<task>-person-seed<N>.mcap; a taken name gives NAME-1, ...)")
+    f.add_argument("--overwrite", action="store_true", help="replace an existing log of that name")
+    f.add_argument("--no-log", action="store_true", help="write no log")
+
+    rp = sub.add_parser("replay", help="open a run's log in the Rerun viewer, with its blueprint")
+    rp.add_argument("log", type=file_path, help="a simpilot MCAP log")
+    rp.add_argument("--save", type=file_path, default=None, metavar="OUT.rrd", help="write a Rerun file instead")
+    rp.add_argument("--web", action="store_true", help="serve the web viewer instead of spawning the native one")
+    rp.add_argument("--replicas", type=replica_span, default=None, metavar="A:B",
+                    help="replay replicas A .. B-1 only (default all)")
+
+    ft = sub.add_parser("fit", help="the OCM's free parameters estimated from a run's log, with confidence intervals")
+    ft.add_argument("log", type=file_path, help="a simpilot MCAP log of a run flown with the sum of sines")
+    ft.add_argument("--fix", action="append", default=[], metavar="PARAMETER",
+                    help="hold a parameter at the task's value (repeatable)")
+    ft.add_argument("--out", type=file_path, default=None, help="also write the fit here (markdown and JSON)")
+
     i = sub.add_parser("info", help="summarise a task or aircraft file, eigenvalues beside the printed ones")
     i.add_argument("file", type=file_path)
 
@@ -140,7 +176,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="seeded sub-batches run in parallel processes (default 2; results depend on it)")
 
     cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
-    cp.add_argument("name", choices=sorted(COMPARISONS))
+    cp.add_argument("name", choices=sorted([*COMPARISONS, "run"]))
+    cp.add_argument("log", type=file_path, nargs="?", default=None,
+                    help="with `run`: the log whose describing function and remnant are drawn")
     cp.add_argument("--task", type=file_path, default=None, help="task file (default: the shipped one)")
     cp.add_argument("--out", type=file_path, default=None, help="output folder (default logs/compare/NAME)")
 
@@ -161,12 +199,19 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _conflicts(args: argparse.Namespace) -> str | None:
-    if args.command == "run" and args.no_log:
+    if args.command in ("run", "fly") and args.no_log:
         given = [opt for opt, on in (("--log", args.log is not None), ("--overwrite", args.overwrite),
-                                     ("--log-every", args.log_every != 1), ("--log-replicas", args.log_replicas))
-                 if on]
+                                     ("--log-every", getattr(args, "log_every", 1) != 1),
+                                     ("--log-replicas", getattr(args, "log_replicas", None))) if on]
         if given:
-            return f"run: --no-log conflicts with {', '.join(given)}"
+            return f"{args.command}: --no-log conflicts with {', '.join(given)}"
+    if args.command == "fly" and args.input != "virtual" and (args.virtual_pilot or args.unpaced):
+        return f"fly: {'--virtual-pilot' if args.virtual_pilot else '--unpaced'} needs --input virtual"
+    if args.command == "replay" and args.save and args.web:
+        return "replay: --save conflicts with --web"
+    if args.command == "compare" and (args.name == "run") != (args.log is not None):
+        return ("compare: `run` takes the LOG.mcap to draw" if args.name == "run"
+                else f"compare: {args.name} takes no log (only `compare run LOG.mcap` does)")
     if args.command == "run" and args.log_replicas is not None:
         if args.log_replicas.start >= args.replicas:
             return f"run: --log-replicas starts at replica {args.log_replicas.start}, beyond the {args.replicas} run"

@@ -12,16 +12,24 @@ tick k (t_k = k dt):
 5. the vehicle advances over the tick with u_k and w_k held, the disturbance to t_{k+1}
 
 Headless runs go as fast as possible; real-time runs wait for each tick's wall-clock deadline
-t0 + k dt and record how late every tick started. Every simulated second the displays, controls
-and sink signals are checked for divergence (and `progress(k, lateness so far)` is told). Ctrl-C
-(SIGINT) or SIGTERM ends the run after the current tick, so logs are always finalised at a tick
-boundary. BLAS runs on one thread: the loop's products are small, and a second thread only adds
-contention.
+t0 + k dt and record how late every tick started. A real-time run asks the OS for real-time scheduling
+of the loop's thread (SCHED_FIFO, `REALTIME_PRIORITY`) where it is permitted (root, CAP_SYS_NICE or an
+rtprio limit), so that other processes cannot delay its wake-ups (on this 2-core machine with both
+cores busy elsewhere: p99 lateness 0.36 ms against 4.4 ms without), draws its noises on its own
+thread (a worker thread holding the GIL would delay them), and freezes the heap it starts with out of
+Python's garbage collector (a full collection of the ~90,000 objects of a JSBSim run takes 25 ms: a
+missed tick), so that collections during the run see only what it allocates. Every simulated second
+the displays, controls and sink signals are checked for divergence (and `progress(k, lateness so far)`
+is told). Ctrl-C (SIGINT) or SIGTERM ends the run after the current tick, so logs are always finalised
+at a tick boundary. BLAS runs on one thread: the loop's products are small, and a second thread only
+adds contention.
 """
 
 from __future__ import annotations
 
 import contextlib
+import gc
+import os
 import signal
 import threading
 import time
@@ -31,6 +39,7 @@ from typing import Callable, Iterator
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from . import noise
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
 from .errors import ConfigError, SimulationError
 from .signals import SignalMap, column_index
@@ -64,12 +73,46 @@ def stopping_on_signals(loop: "Loop") -> Iterator[list[int]]:
             signal.signal(sig, handler)
 
 
+#: the SCHED_FIFO priority of a real-time loop (1-99; above every normal process, below the kernel's own)
+REALTIME_PRIORITY = 10
+
+
+@contextlib.contextmanager
+def realtime_scheduling() -> Iterator[str]:
+    """While open, the calling thread under SCHED_FIFO where the OS permits it; yields the scheduling used."""
+    if not hasattr(os, "sched_setscheduler"):
+        yield "normal scheduling (no real-time scheduling on this OS)"
+        return
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
+    except PermissionError:
+        yield "normal scheduling (real-time priority not permitted: see README)"
+        return
+    try:
+        yield f"SCHED_FIFO priority {REALTIME_PRIORITY}"
+    finally:
+        os.sched_setscheduler(0, policy, param)
+
+
+@contextlib.contextmanager
+def frozen_heap() -> Iterator[None]:
+    """While open, the objects alive when it opened are out of the garbage collector's generations."""
+    gc.collect()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+
+
 @dataclass(frozen=True)
 class Timing:
     """Real-time pacing: lateness of each tick's start behind its wall-clock deadline."""
 
     dt_s: float
     lateness_s: np.ndarray
+    scheduling: str = ""  # what the OS granted the loop (`realtime_scheduling`)
 
     @property
     def overruns(self) -> int:
@@ -83,7 +126,7 @@ class Timing:
         return (
             f"real time: {lat.size} ticks, lateness mean {lat.mean():.3f} ms, "
             f"p99 {np.percentile(lat, 99):.3f} ms, max {lat.max():.3f} ms, "
-            f"overruns {self.overruns} (>= {self.dt_s * 1e3:g} ms late)"
+            f"overruns {self.overruns} (>= {self.dt_s * 1e3:g} ms late){'; ' + self.scheduling if self.scheduling else ''}"
         )
 
 
@@ -149,8 +192,15 @@ class Loop:
             raise SimulationError(f"pilot {self.pilot.name!r} flies only in real time")
         if needs.max_replicas is not None and n_replicas > needs.max_replicas:
             raise SimulationError(f"pilot {self.pilot.name!r} flies at most {needs.max_replicas} replica(s) at once")
-        with threadpool_limits(1, user_api="blas"), stopping_on_signals(self):
-            return self._run(n_replicas, seed, duration_s, realtime, sinks, progress)
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(threadpool_limits(1, user_api="blas"))
+            stack.enter_context(stopping_on_signals(self))
+            scheduling = ""
+            if realtime:
+                stack.enter_context(noise.drawn_inline())
+                stack.enter_context(frozen_heap())
+                scheduling = stack.enter_context(realtime_scheduling())
+            return self._run(n_replicas, seed, duration_s, realtime, sinks, progress, scheduling)
 
     def _plans(self, sinks: tuple[Sink, ...]):
         """Display and sink plans, bound to the outputs the vehicle and the disturbance are asked for."""
@@ -174,7 +224,7 @@ class Loop:
                      else column_index([sink_names.index(n) for n in s.signals]) for s in sinks]
         return displays, recorded, sink_names, exogenous, sink_cols
 
-    def _run(self, n_replicas, seed, duration_s, realtime, sinks, progress) -> RunResult:
+    def _run(self, n_replicas, seed, duration_s, realtime, sinks, progress, scheduling) -> RunResult:
         n_ticks = int(round(duration_s / self.dt))
         vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
         displays_plan, sinks_plan, sink_names, exogenous, sink_cols = self._plans(sinks)
@@ -238,6 +288,6 @@ class Loop:
             stopped_by, self._stop, self._stopped_by = self._stopped_by, False, None
             for block in (vehicle, disturbance, pilot):
                 block.close()
-        timing = Timing(self.dt, lateness[:k]) if realtime else None
+        timing = Timing(self.dt, lateness[:k], scheduling) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
         return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else stopped_by)

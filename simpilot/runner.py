@@ -22,11 +22,11 @@ import numpy as np
 
 from . import __version__, noise, progress
 from . import loop as loop_module
-from .blocks import Pilot
+from .blocks import Pilot, Sink
 from .errors import Interrupted, SimpilotError, SimulationError
-from .loop import Loop, RunResult, stopping_on_signals
+from .loop import Loop, RunResult, Timing, stopping_on_signals
 from .resources import LogPlan, check_memory
-from .sinks.mcap_log import McapLog
+from .sinks.mcap_log import TIMING_TOPIC, McapLog, Series
 from .sinks.scores import ScoreAccumulator
 from .task import Task
 
@@ -69,6 +69,7 @@ def run_metadata(task: Task, loop: Loop, seed: int, n_replicas: int, duration_s:
         "disturbance_filter_path": str(filt),
         "disturbance_filter_toml": filt.read_text(encoding="utf-8"),
         "pilot": loop.pilot.name,
+        "operator": getattr(loop.pilot, "operator", "model"),
         "seed": str(seed),
         "rng": RNG,
         "dt_s": repr(task.dt_s),
@@ -105,19 +106,29 @@ def log_plan(task: Task, n_replicas: int, duration_s: float, log: LogRequest) ->
                    -(-n_ticks // log.every))
 
 
+def timing_series(timing: Timing) -> Series:
+    """A real-time run's lateness per tick, and whether each tick overran (1) or not (0)."""
+    return Series(TIMING_TOPIC, "Timing", {"lateness_s": timing.lateness_s,
+                                           "overrun": (timing.lateness_s >= timing.dt_s).astype(float)})
+
+
+def pilot_series(pilot: Pilot) -> tuple[Series, ...]:
+    """What a pilot recorded per tick besides its controls (`telemetry()`: a person's raw stick)."""
+    telemetry = getattr(pilot, "telemetry", None)
+    return () if telemetry is None else tuple(
+        Series(f"/simpilot/{name}", name.capitalize(), columns) for name, columns in telemetry().items())
+
+
 def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.SeedSequence = 0,
         duration_s: float | None = None, realtime: bool = False, log_path: LogRequest | str | Path | None = None,
-        progress: Callable[[int, np.ndarray | None], None] | None = None, memory_checked: bool = False) -> RunOutcome:
-    """One run with its scores and (`log_path`) its log. What it needs is checked before the first tick:
-    the log's size against the disk, the memory of `n_replicas` against what is available (unless
-    `memory_checked`: a batch's chunks, checked together), the log's name (reserved, locked, never an
-    input file)."""
+        progress: Callable[[int, np.ndarray | None], None] | None = None, memory_checked: bool = False,
+        viewers: tuple[Sink, ...] = ()) -> RunOutcome:
+    """One run with its scores, (`log_path`) its log and its `viewers` (sinks its caller made and closes).
+    What it needs is checked before the first tick: the log's size against the disk, the memory of
+    `n_replicas` against what is available (unless `memory_checked`: a batch's chunks, checked together),
+    the log's name (reserved, locked, never an input file). A run shorter than the task's run-in flies
+    and logs, and has no scores."""
     duration = task.duration_s if duration_s is None else duration_s
-    if not duration > task.run_in_s:
-        raise SimulationError(
-            f"duration {duration:g} s must exceed the task's run-in of {task.run_in_s:g} s "
-            "(scores are taken after it)"
-        )
     loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
     scores = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
     request = _request(log_path)
@@ -137,13 +148,14 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
                     metadata=lambda: run_metadata(task, loop, seed, n_replicas, duration)))
             t0 = time.perf_counter()
             result = loop.run(n_replicas=n_replicas, seed=seed, duration_s=duration, realtime=realtime,
-                              sinks=sinks, progress=progress)
+                              sinks=sinks + tuple(viewers), progress=progress)
             wall = time.perf_counter() - t0
             path = None
             if request is not None:
                 timing = result.timing
                 extra = {} if timing is None else {"realtime": timing.summary()}
-                path = sinks[1].finish(result.status, extra, None if timing is None else timing.lateness_s)
+                series = pilot_series(pilot) + (() if timing is None else (timing_series(timing),))
+                path = sinks[1].finish(result.status, extra, series)
         finally:
             for sink in sinks:  # an unfinished log is removed
                 sink.close()

@@ -14,6 +14,7 @@ from functools import cached_property
 from pathlib import Path
 
 from .blocks import Disturbance, Pilot, Vehicle
+from .cockpit.hud_spec import HudSpec, read_hud
 from .config import Section, did_you_mean, label, read_toml
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .disturbances import ShapingFilter, SinesDesign, design_sines, make_disturbance
@@ -57,6 +58,7 @@ class Task:
     variant_sets: bool = False  # the variant sets entries of the file (not only pilot variants)
     pilot_variants: tuple[tuple[str, str], ...] = ()  # pilot -> its [pilots.P.variants.NAME] to use
     variants: tuple[tuple[str, str], ...] = ()  # every [variants.NAME] of the file, with its description
+    hud: HudSpec | None = None  # what a person's head-up display shows (`simpilot fly`)
 
     @property
     def title(self) -> str:
@@ -174,11 +176,15 @@ def load_task(path: str | Path, disturbance_kind: str | None = None, variant: st
         variant_sets=bool(variant_changes),
         pilot_variants=tuple(pilot_variants.items()),
         variants=described,
+        hud=read_hud(root.section("hud", default_empty=True)),
     )
     root.refuse_unknown()
     _check_ranges(task, t.where, dsec.where)
     signals = task.signals
-    for what, names, where in (("display", task.displays, "displays"), ("scored signal", task.scores, "scores")):
+    checked = [("display", task.displays, "displays"), ("scored signal", task.scores, "scores")]
+    if task.hud is not None:
+        checked.append(("head-up display signal", task.hud.signals, "hud"))
+    for what, names, where in checked:
         try:
             signals.check(names, what)
         except ConfigError as exc:

@@ -112,10 +112,16 @@ def test_bad_files(capsys, tmp_path, source, old, new, command, expected):
 def test_bad_run_arguments(capsys):
     assert one_line_error(capsys, "run", TASK, "--replicas", 0) == (
         "simpilot: error: run: argument --replicas: must be >= 1, got 0 (see simpilot run --help)")
-    assert one_line_error(capsys, "run", TASK, "--duration", 5) == (
-        "simpilot: error: duration 5 s must exceed the task's run-in of 20 s (scores are taken after it)")
     assert one_line_error(capsys, "predict", TASK, "--pilot", "crossover", "--variant", "motion") == (
         "simpilot: error: variant 'motion' changes only the ocm pilot, not 'crossover'")
+
+
+def test_a_run_shorter_than_the_run_in_flies_logs_and_takes_no_scores(capsys, tmp_path):
+    log = tmp_path / "short.mcap"
+    assert main(["run", str(TASK), "--duration", "0.5", "--log", str(log)]) == 0
+    out = capsys.readouterr().out
+    assert "no scores: the run ended before the scoring window starts at 20.00 s" in out
+    assert read_log(log).time_s.size == 50
 
 
 def test_ctrl_c_leaves_a_finalised_log(tmp_path):

@@ -1,4 +1,5 @@
-"""`simpilot compare NAME`: redraw a seed's tables and figures (PNG, markdown, CSV)."""
+"""`simpilot compare NAME`: redraw a seed's tables and figures (PNG, markdown, CSV); `compare run LOG.mcap`:
+a run's describing function and remnant beside the fitted OCM's and the structural pilot's."""
 
 from __future__ import annotations
 
@@ -14,7 +15,12 @@ from ..data import resolve
 def main(args: argparse.Namespace) -> int:
     out = args.out or Path("logs") / "compare" / args.name
     t0 = time.perf_counter()
-    written = run_comparison(args.name, out, args.task and resolve(args.task), progress=sys.stderr.isatty())
+    if args.name == "run":
+        from ..comparisons.run_fit import report
+
+        written = report(args.log, out, sys.stderr.isatty())
+    else:
+        written = run_comparison(args.name, out, args.task and resolve(args.task), progress=sys.stderr.isatty())
     print(f"{args.name}: {len(written)} files in {out} ({time.perf_counter() - t0:.1f} s)")
     for path in written:
         print(f"  {path}")

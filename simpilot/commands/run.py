@@ -12,11 +12,20 @@ from ..data import resolve
 from ..resources import ANNOUNCE_LOG_BYTES, LESS_LOG, size_text
 from ..runner import LogRequest, log_plan, run
 from ..statistics import mean_ci
-from ..task import load_task
+from ..task import Task, load_task
 
 
 def _fmt(x: float) -> str:
     return f"{x:.4g}"
+
+
+def live_view(task: Task, pilot: str, seed: int):
+    """The run streamed to a spawned Rerun viewer while it flies (`run --rerun`): its first replica."""
+    from ..viewers.rerun_live import RerunLive
+
+    return RerunLive(task.path.stem, pilot, seed, scores=task.scores, controls=task.controls,
+                     disturbance=tuple(s.name for s in task.signals.disturbance),
+                     poses=getattr(task.make_vehicle(), "poses", ()), hud=task.hud, variant=task.variant)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -33,9 +42,15 @@ def main(args: argparse.Namespace) -> int:
         if plan.bytes >= ANNOUNCE_LOG_BYTES:
             print(f"simpilot: the log will take up to {size_text(plan.bytes)}; to write less: {LESS_LOG}",
                   file=sys.stderr)
-    with progress.bar(duration, "real time" if args.realtime else "run") as line:
-        out = run(task, pilot, n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,
-                  realtime=args.realtime, log_path=log, progress=progress.run_ticks(line, task.dt_s))
+    viewers = (live_view(task, args.pilot, args.seed),) if args.rerun else ()
+    try:
+        with progress.bar(duration, "real time" if args.realtime else "run") as line:
+            out = run(task, pilot, n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,
+                      realtime=args.realtime, log_path=log, progress=progress.run_ticks(line, task.dt_s),
+                      viewers=viewers)
+    finally:
+        for viewer in viewers:
+            viewer.close()
     res = out.result
     print(task.title)
     print(f"  pilot {args.pilot}, {res.n_replicas} replica(s), {res.time_s:.2f} s at {1 / task.dt_s:g} Hz, "

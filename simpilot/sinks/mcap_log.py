@@ -4,7 +4,9 @@ Topic ``/simpilot/signals`` carries one ``simpilot.Signals`` message per tick (l
 sim time in ns): time_s (double, field 1), replica (repeated fixed32: 0 .. n-1, field 2),
 then every signal of the task as a repeated double with one value per replica (fields 3, 4,
 ...). One message per tick whatever the number of replicas keeps logging cheap for batches.
-Real-time runs add ``/simpilot/timing`` (lateness of each tick); a vehicle's poses (`McapLog`'s
+Real-time runs add ``/simpilot/timing`` (lateness of each tick and whether it overran), a person's
+runs ``/simpilot/stick`` (the raw stick axes of each tick), both written as the log is finalised
+(`Series`); a vehicle's poses (`McapLog`'s
 `poses`) add ``/simpilot/poses``, foxglove.FrameTransform messages at the same times (the `poses`
 module gives their frames). A metadata record ``simpilot.run`` holds the task, vehicle and
 disturbance-filter files, seed, dt, versions, signal units, every block's parameters (what it derived
@@ -25,13 +27,14 @@ import fcntl
 import os
 import tempfile
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.reader import make_reader
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.well_known import MessageEncoding
@@ -49,6 +52,7 @@ _CODE = {_FD.TYPE_DOUBLE: (1, "<f8", 8), _FD.TYPE_FIXED32: (5, "<u4", 4)}
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 SIGNALS_TOPIC = "/simpilot/signals"
 TIMING_TOPIC = "/simpilot/timing"
+STICK_TOPIC = "/simpilot/stick"
 METADATA_NAME = "simpilot.run"
 
 Field = tuple[str, int, bool]  # name, protobuf type, repeated
@@ -133,6 +137,16 @@ def message_bytes(n_signals: int, n_replicas: int) -> int:
     """Bytes one tick of the signals topic takes in the file, before compression."""
     payload = _layout(_signal_fields(tuple(f"s{i}" for i in range(n_signals))), n_replicas)[0].itemsize
     return payload + MESSAGE_OVERHEAD_BYTES
+
+
+@dataclass(frozen=True)
+class Series:
+    """Values of every tick kept during a run and written when its log is finalised (on `topic`, one
+    message of `type_name` per tick: time_s and a double per column)."""
+
+    topic: str
+    type_name: str
+    columns: dict[str, np.ndarray]  # field -> (n_ticks,)
 
 
 class McapLog:
@@ -251,21 +265,24 @@ class McapLog:
         self.n_ticks += len(ticks)
         self._pending.clear()
 
-    def finish(self, status: str, metadata: dict[str, str] | None = None,
-               lateness_s: np.ndarray | None = None) -> Path:
-        """Flush, write timing and the final metadata (the start's, `metadata`, status, n_ticks),
+    def finish(self, status: str, metadata: dict[str, str] | None = None, series: tuple[Series, ...] = ()) -> Path:
+        """Flush, write the `series` and the final metadata (the start's, `metadata`, status, n_ticks),
         finalise the MCAP and move it into place; returns its path."""
         last = self._last_tick
         self._flush()
         try:
-            if lateness_s is not None and lateness_s.size:
-                fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False), ("lateness_s", _FD.TYPE_DOUBLE, False)]
+            for one in series:
+                n_ticks = len(next(iter(one.columns.values()), ()))
+                if not n_ticks:
+                    continue
+                fields: list[Field] = [("time_s", _FD.TYPE_DOUBLE, False)] + [
+                    (name, _FD.TYPE_DOUBLE, False) for name in one.columns]
                 channel = self._writer.register_channel(
-                    topic=TIMING_TOPIC, message_encoding=MessageEncoding.Protobuf,
-                    schema_id=register_schema(self._writer, _message_class("Timing", fields)),
+                    topic=one.topic, message_encoding=MessageEncoding.Protobuf,
+                    schema_id=register_schema(self._writer, _message_class(one.type_name, fields)),
                 )
-                ticks = np.arange(lateness_s.size)
-                data, size, n = _encode(fields, 1, {"time_s": ticks * self.dt_s, "lateness_s": lateness_s})
+                ticks = np.arange(n_ticks)
+                data, size, n = _encode(fields, 1, {"time_s": ticks * self.dt_s, **one.columns})
                 self._write([channel] * n, ticks, _split(data, size, n))
             meta = self._start_metadata | dict(metadata or {}) | {"status": status, "n_ticks": str(self.n_ticks)}
             self._writer.add_metadata(METADATA_NAME, meta)
@@ -307,6 +324,8 @@ class RunLog:
     replicas: np.ndarray  # the run's replica number of each row
     #: None for a finalised log; else what was recovered of an unfinished one (a killed run)
     recovered: str | None = None
+    #: the per-tick series (`Series`) by topic: field -> (n_ticks,), e.g. series[STICK_TOPIC]["y_raw"]
+    series: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self.signals:
@@ -398,13 +417,163 @@ def read_log(path: str | Path) -> RunLog:
         time_s = columns.pop("time_s")
         replicas = columns.pop("replica")[0].astype(int)
         signals = {name: values.T for name, values in columns.items()}
-    lateness = _decode(*by_topic[TIMING_TOPIC])["lateness_s"] if TIMING_TOPIC in by_topic else None
+    series = {topic: _decode(*found) for topic, found in by_topic.items() if topic not in (SIGNALS_TOPIC, POSES_TOPIC)}
+    lateness = series[TIMING_TOPIC]["lateness_s"] if TIMING_TOPIC in series else None
     recovered = None
     if not rec.finished or rec.metadata.get("status") == "running":
         end = f"to t = {time_s[-1]:.2f} s" if time_s.size else "no ticks"
         recovered = (f"{path}: an unfinished log (its run was killed or is still running): {time_s.size} "
                      f"complete tick(s) recovered, {end}")
-    return RunLog(rec.metadata, time_s, signals, lateness, replicas, recovered)
+    return RunLog(rec.metadata, time_s, signals, lateness, replicas, recovered, series)
+
+
+class LogReadError(SimpilotError):
+    """A log `stream_log` cannot read whole: not an MCAP, not finalised (cut short, a killed run's
+    ``.partial``) or damaged."""
+
+
+#: the values a block of `LogStream.blocks` holds by default, and the raw messages decoded at once
+STREAM_BLOCK_BYTES, STREAM_DECODE_BYTES = 32 * 1024 * 1024, 8 * 1024 * 1024
+
+
+@dataclass(frozen=True)
+class LogBlock:
+    """Consecutive logged ticks: signals of the selected replicas, and their poses at those ticks."""
+
+    time_s: np.ndarray  # (n,)
+    signals: dict[str, np.ndarray]  # name -> (n_selected_replicas, n)
+    #: frame -> (time_s (m,), translation (m, 3), quaternion (m, 4) as x, y, z, w), as `poses` wrote them
+    poses: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _cause(exc: Exception) -> str:
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+
+
+class LogStream:
+    """A finalised log opened by `stream_log`, no message read yet: its final metadata, the signals in
+    log order, the run's number of each selected replica, the ticks logged and the selected replicas'
+    pose frames ("replica_R/FRAME"); `blocks` reads it block by block."""
+
+    def __init__(self, path: Path, metadata: dict[str, str], names: tuple[str, ...], replicas: np.ndarray,
+                 n_ticks: int, frames: tuple[str, ...], schema: Schema, count: int, rows: slice | np.ndarray):
+        self.path, self.metadata, self.names, self.replicas = path, metadata, names, replicas
+        self.n_ticks, self.frames = n_ticks, frames
+        self._schema, self._count, self._rows = schema, count, rows
+
+    def blocks(self, names: tuple[str, ...] | None = None, block_ticks: int | None = None) -> Iterator[LogBlock]:
+        """Blocks of `block_ticks` ticks (default: about STREAM_BLOCK_BYTES of values) of the signals
+        `names` (default all), with the poses: memory is bounded by a block whatever the log's size. A
+        damaged chunk (they are CRC-checked as they are read) raises LogReadError naming the log."""
+        kept = self.names if names is None else tuple(names)
+        unknown = [n for n in kept if n not in self.names]
+        if unknown:
+            raise SimpilotError(f"{self.path}: the log has no signal {', '.join(map(repr, unknown))}")
+        if block_ticks is None:
+            block_ticks = max(1, STREAM_BLOCK_BYTES // (8 * max(1, len(kept)) * self.replicas.size))
+        decode_ticks = max(1, STREAM_DECODE_BYTES // message_bytes(len(self.names), self._count))
+        return self._read(kept, block_ticks, decode_ticks)
+
+    def _read(self, kept: tuple[str, ...], block_ticks: int, decode_ticks: int) -> Iterator[LogBlock]:
+        """Messages in log-time order (each tick's poses follow its signals), decoded `decode_ticks` at a time."""
+        topics = [SIGNALS_TOPIC] + ([POSES_TOPIC] if self.frames else [])
+        raw: list[bytes] = []
+        parts: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+        poses: list[bytes] = []
+        n, t_ns = 0, 0
+        with open(self.path, "rb") as fh:
+            messages = make_reader(fh, validate_crcs=True).iter_messages(topics=topics)
+            while True:
+                try:
+                    item = next(messages, None)
+                except Exception as exc:  # a damaged chunk: bad CRC, bad compression, bad record
+                    raise LogReadError(f"{self.path}: damaged after t = {t_ns * 1e-9:.2f} s ({_cause(exc)})") from None
+                if item is None:
+                    break
+                _, channel, message = item
+                t_ns = message.log_time
+                if channel.topic != SIGNALS_TOPIC:
+                    poses.append(message.data)
+                    continue
+                if n == block_ticks:
+                    yield self._block(parts + self._decode(raw, kept), kept, poses)
+                    raw, parts, poses, n = [], [], [], 0
+                raw.append(message.data)
+                n += 1
+                if len(raw) == decode_ticks:
+                    parts += self._decode(raw, kept)
+                    raw = []
+        if n:
+            yield self._block(parts + self._decode(raw, kept), kept, poses)
+
+    def _decode(self, raw: list[bytes], kept: tuple[str, ...]) -> list[tuple[np.ndarray, dict[str, np.ndarray]]]:
+        """The messages `raw` as [(time_s, {name: (n_selected, len(raw))})], [] for none."""
+        if not raw:
+            return []
+        columns = _decode(self._schema, self._count, raw)
+        return [(columns["time_s"], {name: columns[name][:, self._rows].T for name in kept})]
+
+    def _block(self, parts: list, kept: tuple[str, ...], poses: list[bytes]) -> LogBlock:
+        tracks: dict[str, list] = {}
+        for data in poses:
+            m = FrameTransform.FromString(data)
+            if m.child_frame_id in self.frames:
+                t, q = m.translation, m.rotation
+                tracks.setdefault(m.child_frame_id, []).append(
+                    (m.timestamp.ToNanoseconds() * 1e-9, (t.x, t.y, t.z), (q.x, q.y, q.z, q.w)))
+        return LogBlock(np.concatenate([t for t, _ in parts]),
+                        {name: np.concatenate([s[name] for _, s in parts], axis=1) for name in kept},
+                        {frame: (np.array([t for t, _, _ in track]), np.array([p for _, p, _ in track]),
+                                 np.array([q for _, _, q in track])) for frame, track in tracks.items()})
+
+
+def stream_log(path: str | Path, replicas: slice | None = None) -> LogStream:
+    """A finalised log opened for reading block by block (`LogStream.blocks`), the replicas whose run numbers
+    lie in `replicas` (default all) selected: its summary section, final metadata record and first message
+    read. A log that is not a finalised MCAP (cut short, a killed run's ``.partial``) raises LogReadError
+    naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise SimpilotError(f"{path}: no such log")
+    try:
+        with open(path, "rb") as fh:
+            if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                raise LogReadError(f"{path}: not an MCAP log (no MCAP magic)")
+            fh.seek(0)
+            reader = make_reader(fh, validate_crcs=True)
+            try:
+                summary = reader.get_summary()
+                metadata = [dict(m.metadata) for m in reader.iter_metadata() if m.name == METADATA_NAME]
+                first = next(reader.iter_messages(topics=[SIGNALS_TOPIC]), None)
+            except Exception as exc:  # the mcap library raises several types for a cut or damaged file
+                raise LogReadError(f"{path}: not a finalised MCAP log ({_cause(exc)}); a killed run's "
+                                   f"NAME.partial is finalised by `simpilot recover NAME.partial`") from None
+    except OSError as exc:
+        raise SimpilotError(f"{path}: {exc.strerror}") from None
+    if summary is None or not metadata:
+        raise LogReadError(f"{path}: not a finalised simpilot log (no summary section or no "
+                           f"'{METADATA_NAME}' metadata)")
+    if first is None:
+        raise LogReadError(f"{path}: the log holds no ticks")
+    schema, channel, message = first
+    count = int(channel.metadata.get("values_per_field", "1"))
+    columns = _decode(schema, count, [message.data])
+    names = tuple(n for n in columns if n not in ("time_s", "replica"))
+    logged = columns["replica"][0].astype(int)
+    keep = logged >= (0 if replicas is None else replicas.start or 0)
+    if replicas is not None and replicas.stop is not None:
+        keep &= logged < replicas.stop
+    rows = np.flatnonzero(keep)
+    if rows.size == 0:
+        raise SimpilotError(f"{path}: replicas {_span(replicas)} selects none of the logged replicas "
+                            f"{logged[0]}..{logged[-1]}")
+    selected = set(logged[rows].tolist())
+    frames = tuple(f for c in summary.channels.values() if c.topic == POSES_TOPIC
+                   for f in c.metadata.get("child_frames", "").split()
+                   if int(f.split("/")[0].removeprefix("replica_")) in selected)
+    n_ticks = summary.statistics.channel_message_counts.get(channel.id, 0) if summary.statistics else 0
+    return LogStream(path, metadata[-1], names, logged[rows], n_ticks, frames, schema, count,
+                     slice(None) if rows.size == logged.size else rows)
 
 
 def recover(partial: str | Path) -> tuple[Path, RunLog]:

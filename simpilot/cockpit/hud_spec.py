@@ -1,0 +1,71 @@
+"""A task's ``[hud]`` table: which signals place the head-up display's symbols (seed 000 Sec. 3).
+
+The display is drawn in the pursuer's boresight frame, in mil (milliradians: the seed's 50 mil reticle
+radius is its 2.87 deg): the target symbol at (azimuth, elevation) of the line of sight, the reticle
+displaced from the boresight in elevation by the disturbance (the seed's reticle "driven in elevation
+by a sum-of-thirteen sine waves"), so that the displayed error is target minus reticle. Attitude is drawn
+as a horizon line and a bank scale from bank and pitch plus their trim values (a linear vehicle's
+outputs are perturbations about its trimmed turn). Only the target's elevation is required: a
+single-axis compensatory task shows its error as the target's elevation, the reticle at the boresight,
+and no attitude.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Section
+
+MIL_PER_DEG = 1000.0 * math.pi / 180.0
+#: what places the symbols, in this order: the target (right, up), the reticle (up), attitude
+ROLES = ("target_azimuth", "target_elevation", "reticle_elevation", "bank", "pitch")
+
+
+@dataclass(frozen=True)
+class HudSpec:
+    target_elevation: str        # signal, deg: the target above the boresight
+    target_azimuth: str = ""     # signal, deg: the target right of the boresight ("": 0)
+    reticle_elevation: str = ""  # signal, deg: the reticle above the boresight (the disturbance; "": 0)
+    bank: str = ""               # signal, deg: right wing down positive ("" with no pitch: no attitude drawn)
+    pitch: str = ""              # signal, deg: nose up positive
+    bank_trim_deg: float = 0.0   # added to `bank` (the trimmed turn's bank for a perturbation model)
+    pitch_trim_deg: float = 0.0
+    reticle_radius_mil: float = 50.0  # seed 000 Sec. 4: 50 mil, the largest allowable LOS error
+    tick_mil: float = 10.0            # seed 000 Sec. 4: one tick mark, 10 mil
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        """What the display reads: the signals of the roles given, in ROLES order."""
+        return tuple(getattr(self, role) for role in ROLES if getattr(self, role))
+
+    @property
+    def placement(self) -> tuple[str, ...]:
+        """The signals that place the target and the reticle (the given ones of the first three ROLES)."""
+        return tuple(n for n in (self.target_azimuth, self.target_elevation, self.reticle_elevation) if n)
+
+    @property
+    def attitude(self) -> bool:
+        return bool(self.bank or self.pitch)
+
+    def roles(self, values: np.ndarray) -> dict[str, float]:
+        """Role -> value (deg) from `values` of `signals` (a role not given is 0), trims added."""
+        given = dict(zip((r for r in ROLES if getattr(self, r)), (float(v) for v in values)))
+        out = {role: given.get(role, 0.0) for role in ROLES}
+        out["bank"] += self.bank_trim_deg
+        out["pitch"] += self.pitch_trim_deg
+        return out
+
+
+def read_hud(sec: Section) -> HudSpec | None:
+    """``[hud]`` of a task file, or None when it has none (such a task cannot be flown by a person)."""
+    if not sec.data:
+        return None
+    sec.accept("source")
+    optional = {role: sec.name(role) if sec.has(role) else "" for role in ROLES if role != "target_elevation"}
+    return HudSpec(target_elevation=sec.name("target_elevation"), **optional,
+                   bank_trim_deg=sec.number("bank_trim_deg", 0.0), pitch_trim_deg=sec.number("pitch_trim_deg", 0.0),
+                   reticle_radius_mil=sec.number("reticle_radius_mil", 50.0, positive=True),
+                   tick_mil=sec.number("tick_mil", 10.0, positive=True))

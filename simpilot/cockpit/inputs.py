@@ -1,0 +1,125 @@
+"""Stick input from pygame: a joystick, plugged and unplugged while flying, else the mouse and arrow keys.
+
+Every device gives raw axes in [-1, 1], read by `PygameInput.poll` once per tick and mapped to the controls
+by the person pilot's `StickMap` (`stick`). The window's close button and Esc end the run as Ctrl-C does
+(at a tick boundary, the log finalised).
+"""
+
+from __future__ import annotations
+
+import signal
+
+import numpy as np
+import pygame
+
+from ..errors import ConfigError
+from .stick import INPUTS, StickConfig, StickMap
+from .virtual import VirtualJoystick
+
+
+class PygameInput:
+    """The raw stick: the connected joystick whose name contains the config's `device` (the first found;
+    one plugged in while flying is taken up, one pulled out hands over to the mouse), else the mouse (its
+    offset from the window's centre, `travel_px` being full travel, while the pointer is in the window)
+    plus the arrow keys (Up pushes, Down pulls; the axis ramps at `rate_per_s` while held and returns at
+    `return_per_s`). `virtual` is plugged in as a joystick is, and `paced=False` lets it fly unpaced."""
+
+    def __init__(self, config: StickConfig, stick_map: StickMap, window: pygame.Surface, *, mode: str = "auto",
+                 virtual: VirtualJoystick | None = None, paced: bool = True):
+        if mode not in INPUTS:
+            raise ConfigError(f"unknown input {mode!r}; known: {', '.join(INPUTS)}")
+        if (mode == "virtual") != (virtual is not None):
+            raise ConfigError("--input virtual takes a virtual stick (and only it does)")
+        if not paced and virtual is None:
+            raise ConfigError("only a virtual stick can fly unpaced: a person needs real time")
+        self.config, self.stick_map, self.paced = config, stick_map, paced
+        self._mode, self._centre = mode, np.array(window.get_size(), dtype=float) / 2
+        self._joystick = None
+        self._keys = np.zeros(2)
+        self._last_t = 0.0
+        self._quit_sent = False
+        self.notice = ""  # the last device change, for the HUD
+        pygame.joystick.init()
+        if virtual is not None:
+            self.plug(virtual)
+        elif mode != "mouse":
+            for i in range(pygame.joystick.get_count()):
+                if self._joystick is None:
+                    self._offer(pygame.joystick.Joystick(i))
+        if mode == "joystick" and self._joystick is None:
+            wanted = f" whose name contains {config.device!r}" if config.device else ""
+            raise ConfigError(f"no joystick{wanted} is connected (--input joystick); connect one, or fly with "
+                              "--input mouse (the mouse and arrow keys)")
+        if self._joystick is None:
+            self.notice = "no joystick: mouse and arrow keys"
+            pygame.mouse.set_pos(*self._centre)
+
+    @property
+    def kind(self) -> str:
+        if self._joystick is None:
+            return "mouse and keys"
+        return "virtual" if isinstance(self._joystick, VirtualJoystick) else "joystick"
+
+    @property
+    def describe(self) -> str:
+        return "mouse and arrow keys" if self._joystick is None else self._joystick.get_name()
+
+    def _offer(self, device) -> None:
+        """Take up a joystick that matches the config's `device` and has the axes the map reads."""
+        name = device.get_name()
+        if self.config.device and self.config.device not in name:
+            return
+        if device.get_numaxes() < self.stick_map.n_axes:
+            self.notice = f"{name}: {device.get_numaxes()} axes, the stick map reads {self.stick_map.n_axes}; ignored"
+            return
+        self.plug(device)
+
+    def plug(self, device) -> None:
+        """Fly with `device` (a pygame joystick or a `VirtualJoystick`) from the next poll."""
+        self._joystick = device
+        self.notice = f"joystick: {device.get_name()}"
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._keys[:] = 0.0
+        self._last_t = 0.0
+        if isinstance(self._joystick, VirtualJoystick):
+            self._joystick.reset(rng)
+
+    def _events(self) -> None:
+        for event in pygame.event.get():
+            if event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE):
+                if not self._quit_sent:  # ends the run like Ctrl-C: at a tick boundary, the log finalised
+                    self._quit_sent = True
+                    signal.raise_signal(signal.SIGINT)
+            elif event.type == pygame.JOYDEVICEADDED and self._joystick is None and self._mode != "mouse":
+                self._offer(pygame.joystick.Joystick(event.device_index))
+            elif (event.type == pygame.JOYDEVICEREMOVED and self._joystick is not None
+                  and event.instance_id == self._joystick.get_instance_id()):
+                self.notice = f"{self._joystick.get_name()} unplugged: mouse and arrow keys"
+                self._joystick = None
+
+    def poll(self, t_s: float, displays: np.ndarray) -> np.ndarray:
+        """The raw axes of this tick (`stick_map.n_axes` of them)."""
+        self._events()
+        n = self.stick_map.n_axes
+        device = self._joystick
+        if device is not None:
+            if isinstance(device, VirtualJoystick):
+                device.update(t_s, displays)
+            return np.array([device.get_axis(i) for i in range(n)])
+        raw = np.zeros(max(n, 2))
+        dt, self._last_t = t_s - self._last_t, t_s
+        pressed = pygame.key.get_pressed()
+        held = np.array([pressed[pygame.K_RIGHT] - pressed[pygame.K_LEFT], pressed[pygame.K_DOWN] - pressed[pygame.K_UP]])
+        returning = np.sign(self._keys) * np.minimum(np.abs(self._keys), self.config.key_return_per_s * dt)
+        self._keys = np.clip(np.where(held != 0, self._keys + held * self.config.key_rate_per_s * dt,
+                                      self._keys - returning), -1.0, 1.0)
+        raw[:2] = self._keys
+        if pygame.mouse.get_focused():
+            raw[:2] += (np.array(pygame.mouse.get_pos(), dtype=float) - self._centre) / self.config.mouse_travel_px
+        return np.clip(raw[:n], -1.0, 1.0)
+
+    def close(self) -> None:
+        """The run's part: a virtual stick's pilot is closed (a next run resets it); the device stays plugged."""
+        if isinstance(self._joystick, VirtualJoystick):
+            self._joystick.close()

@@ -1,0 +1,127 @@
+"""`simpilot fly TASK`: a person flies the task in a pygame window, with the stick, by the head-up display.
+
+The run is the model pilots' run (`runner.run`: the same loop, scores and MCAP log) with a `PersonPilot`
+whose stick is a joystick, the mouse and arrow keys, or a virtual joystick driven by a model pilot (tests,
+benchmarks); the HUD is one more sink. Before the run, the OCM's predicted scores are computed for the end
+screen, which shows them beside the person's, with the real-time lateness. pygame is imported here only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import progress
+from ..blocks import Pilot
+from ..cockpit.stick import StickConfig, StickMap, load_stick
+from ..cockpit.virtual import VirtualJoystick
+from ..data import resolve
+from ..errors import ConfigError
+from ..pilots.person import PersonPilot
+from ..prediction import Prediction
+from ..runner import LogRequest, RunOutcome, run
+from ..statistics import mean_ci
+from ..task import Task, load_task
+
+COUNTDOWN_S = 3
+END_SCREEN_S = 120.0
+
+
+@dataclass(frozen=True)
+class Flight:
+    outcome: RunOutcome
+    prediction: Prediction | None  # the OCM's, beside the person's scores
+    lines: list[str]               # what the end screen showed
+    frames: int                    # HUD frames drawn
+
+
+def _prediction(task: Task, designed: Pilot | None) -> Prediction | None:
+    """The OCM's predicted scores (of `designed` when it is the task's OCM already made)."""
+    if not task.pilots.has("ocm"):
+        return None
+    if designed is None or designed.name != "ocm":
+        with progress.stage("designing the OCM for the end screen"):
+            designed = task.make_pilot("ocm")
+    return designed.predict(task.plant)
+
+
+def results(task: Task, outcome: RunOutcome, prediction: Prediction | None, device: str) -> list[str]:
+    """The end screen: the person's RMS scores beside the OCM's predicted ones, and the timing."""
+    res = outcome.result
+    lines = [task.title, f"flown with {device}: {res.time_s:.1f} s, {res.status}"]
+    lo, hi = outcome.window_s
+    units = task.signals.units
+    if outcome.scores:
+        lines.append(f"RMS over {lo:.1f}-{hi:.1f} s          you      OCM predicted")
+        for name, values in outcome.scores.items():
+            predicted = "" if prediction is None else f"{prediction.rms(name):10.4g}"
+            lines.append(f"  {name:<18} {mean_ci(values).mean:10.4g} {predicted}  {units[name]}")
+    else:
+        lines.append(f"no scores: the run ended before the scoring window starts at {lo:.1f} s")
+    if res.timing is not None:
+        lines.append(res.timing.summary())
+    if outcome.log_path is not None:
+        lines.append(f"log: {outcome.log_path}")
+    return lines
+
+
+def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pilot: str | Pilot | None = None,
+        paced: bool = True, seed: int = 0, duration_s: float | None = None, log: LogRequest | None = None,
+        countdown_s: int = COUNTDOWN_S, end_wait_s: float = END_SCREEN_S) -> Flight:
+    """One flight of `task` in a window (see the module); `virtual_pilot` is the model pilot that drives a
+    virtual joystick (`input_mode` "virtual"): one of the task's by name (default the OCM), or a block (e.g. an
+    OCM of other parameters: a "person" with known ones); it may fly unpaced (`paced=False`)."""
+    from ..cockpit.hud import Hud
+    from ..cockpit.inputs import PygameInput
+    from ..cockpit.window import close_window, headless, open_window
+
+    if task.hud is None:
+        raise ConfigError(f"{task.path}: no [hud] table: a person cannot fly this task (nothing says what to draw)")
+    stick_map = StickMap(stick, task.controls)
+    model = virtual = None
+    if input_mode == "virtual":
+        model = virtual_pilot
+        if not hasattr(model, "step"):
+            with progress.stage(f"designing the {virtual_pilot or 'ocm'} pilot of the virtual stick"):
+                model = task.make_pilot(virtual_pilot or "ocm")
+        virtual = VirtualJoystick(stick_map.n_axes, pilot=model, stick_map=stick_map)
+    elif virtual_pilot is not None:
+        raise ConfigError("a virtual pilot drives only --input virtual")
+    surface = open_window(f"simpilot fly: {task.title}")
+    try:
+        stick_input = PygameInput(stick, stick_map, surface, mode=input_mode, virtual=virtual, paced=paced)
+        prediction = _prediction(task, None if hasattr(virtual_pilot, "step") else model)  # the task's own OCM
+        person = PersonPilot(task.displays, stick_map, stick_input, task.dt_s)
+        duration = task.duration_s if duration_s is None else duration_s
+        hud = Hud(surface, task.hud, duration_s=duration, run_in_s=task.run_in_s, device=lambda: stick_input.notice)
+        if stick_map.unmapped:
+            print(f"simpilot: no stick axis drives {', '.join(stick_map.unmapped)}: held at trim", file=sys.stderr)
+        if paced and countdown_s:
+            hud.countdown(countdown_s)
+        with progress.bar(duration, "real time" if paced else "run") as line:
+            outcome = run(task, person, seed=seed, duration_s=duration, realtime=paced, log_path=log,
+                          progress=progress.run_ticks(line, task.dt_s), viewers=(hud,))
+        lines = results(task, outcome, prediction, stick_input.describe)
+        hud.end_screen(lines + ["", "any key or click closes"], 0.0 if headless() else end_wait_s)
+        return Flight(outcome, prediction, lines, hud.frames)
+    finally:
+        close_window()
+
+
+def main(args: argparse.Namespace) -> int:
+    task = load_task(resolve(args.task), args.disturbance, args.variant)
+    log = None
+    if not args.no_log:
+        path = args.log or Path("logs") / f"{task.path.stem}-person-seed{args.seed}.mcap"
+        log = LogRequest(path, args.overwrite)
+    flight = fly(task, load_stick(args.stick), input_mode=args.input, virtual_pilot=args.virtual_pilot,
+                 paced=not args.unpaced, seed=args.seed, duration_s=args.duration, log=log)
+    for line in flight.lines:
+        print(line)
+    stopped = flight.outcome.stopped_by
+    if stopped is not None:
+        print(f"  interrupted ({signal.Signals(stopped).name})")
+    return 0 if stopped is None else 128 + stopped

@@ -1,0 +1,123 @@
+"""A run's log in Rerun: read block by block (`stream_log`), each block sent as columns, so that a replay's
+memory is bounded by a block whatever the log's size. Written to an .rrd (`save`), served to the web viewer
+(`serve`) or sent to a spawned native viewer (`spawn`).
+
+The panels come from the log's metadata: the errors are the task's scored signals that are not controls
+(``[scores] signals``), the controls the task's ``[controls] names`` (both as the run's variant or overrides
+set them), the disturbance the outputs of its disturbance filter file. Every selected replica is sent; the
+blueprint shows the first SHOWN_ROWS of them unless replicas were chosen."""
+
+from __future__ import annotations
+
+import json
+import os
+import tomllib
+import uuid
+from pathlib import Path
+from urllib.parse import quote
+
+import rerun as rr
+
+from ..cockpit.hud_spec import read_hud
+from ..config import Section
+from ..errors import ConfigError, SimpilotError
+from ..sinks.mcap_log import LogStream, stream_log
+from .blueprint import SHOWN_ROWS, blueprint
+from .scene import Panels, Scene, new_recording, reach, recording_name, spawn_viewer
+
+GRPC_PORT, WEB_PORT = 9876, 9090
+#: how long one block may take to reach its viewer or file
+BLOCK_TIMEOUT_S = 600.0
+
+
+def log_panels(log: LogStream) -> Panels:
+    """The panels of a log, from the task and disturbance-filter files its metadata holds."""
+    meta = log.metadata
+    try:
+        task = tomllib.loads(meta["task_toml"])
+        overrides = json.loads(meta.get("task_overrides", "{}"))
+        outputs = tomllib.loads(meta["disturbance_filter_toml"]).get("outputs", [])
+        scores = overrides.get("scores.signals", task.get("scores", {}).get("signals", []))
+        controls = overrides.get("controls.names", task.get("controls", {}).get("names", []))
+        disturbance = [o["name"] for o in outputs]
+    except (KeyError, TypeError, ValueError) as exc:  # TOMLDecodeError and JSONDecodeError are ValueErrors
+        raise SimpilotError(f"{log.path}: its metadata does not describe a simpilot task ({type(exc).__name__}: {exc})") from None
+    try:  # the HUD as the task drew it for a person
+        hud = read_hud(Section(task.get("hud", {}), f"{log.path}: the logged task's [hud]", Path(".")))
+    except ConfigError as exc:
+        raise SimpilotError(str(exc)) from None
+    return Panels.of(scores, controls, disturbance, log.names, log.frames, hud)
+
+
+def log_name(log: LogStream) -> str:
+    meta = log.metadata
+    return recording_name(Path(meta.get("task_path", "task")).stem, meta.get("pilot", "?"), meta.get("seed", "?"),
+                          meta.get("task_variant") or None)
+
+
+class Replay:
+    """A log opened for replay (its summary read, no message yet): its panels, its blueprint and a recording
+    of its own, which `save`, `serve` or `spawn` sends. `replicas` are the run's replica numbers (default:
+    every logged one)."""
+
+    def __init__(self, log: Path, replicas: slice | None = None):
+        self.log = Path(log)
+        self.stream = stream_log(self.log, replicas)
+        self.panels = log_panels(self.stream)
+        ids = self.stream.replicas.tolist()
+        self.blueprint = blueprint(self.panels, ids if replicas is not None else ids[:SHOWN_ROWS])
+        self.recording = new_recording(log_name(self.stream))
+
+    def _send(self, viewer: str) -> None:
+        """Every block as columns, each flushed to `viewer` before the next is read: what is queued stays
+        one block."""
+        scene = Scene(self.recording, self.panels)
+        ids = self.stream.replicas.tolist()
+        scene.send_static(ids)
+        for block in self.stream.blocks(self.panels.signals):
+            scene.send(block.time_s, ids, block.signals, block.poses)
+            reach(self.recording, viewer, BLOCK_TIMEOUT_S)
+
+    def save(self, rrd: Path) -> Path:
+        """Write the replay to `rrd` (replaced if there): under a temporary name in the same folder, renamed
+        once complete, so that a failure leaves no half-written file."""
+        rrd = Path(rrd)
+        if rrd.suffix != ".rrd":
+            raise SimpilotError(f"{rrd}: a Rerun recording's name ends in .rrd")
+        if rrd.is_dir() or not rrd.parent.is_dir():
+            raise SimpilotError(f"{rrd}: {'a folder' if rrd.is_dir() else f'no such folder {rrd.parent}'}")
+        if rrd.resolve() == self.log.resolve():
+            raise SimpilotError(f"{rrd}: the log itself; write the recording to another name")
+        scratch = rrd.with_name(f".{rrd.name}.{uuid.uuid4().hex[:8]}.partial")
+        try:
+            self.recording.save(scratch, default_blueprint=self.blueprint)
+            self._send(str(scratch))
+            self.recording.disconnect()  # the file closed, its footer written
+            os.replace(scratch, rrd)
+        except BaseException:
+            self.recording.disconnect()
+            scratch.unlink(missing_ok=True)
+            raise
+        return rrd
+
+    def serve(self, grpc_port: int = GRPC_PORT, web_port: int = WEB_PORT) -> str:
+        """Serve the replay over gRPC (kept in this process's memory, the oldest dropped beyond the server's
+        1 GiB) and the web viewer connected to it, for as long as this object lives; returns the web
+        viewer's address."""
+        uri = self.recording.serve_grpc(grpc_port=grpc_port, default_blueprint=self.blueprint)
+        reach(self.recording, f"the gRPC server on port {grpc_port} (is the port taken?)")
+        try:
+            rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=uri)
+        except RuntimeError as exc:
+            raise SimpilotError(f"could not serve the web viewer on port {web_port}: {exc}") from None
+        self._send(f"the gRPC server at {uri}")
+        return f"http://localhost:{web_port}/?url={quote(uri, safe='')}"
+
+    def spawn(self) -> None:
+        """Send the replay to a native Rerun viewer started for it."""
+        try:
+            spawn_viewer(self.recording, self.blueprint)
+        except SimpilotError as exc:
+            raise SimpilotError(f"{exc}; write a file with --save out.rrd, or serve --web") from None
+        self._send("the spawned Rerun viewer")
+        self.recording.disconnect()

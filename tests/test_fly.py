@@ -1,0 +1,225 @@
+"""`simpilot fly`: a person's run, tested without a person (SDL's dummy video driver, a virtual joystick
+plugged in through the same input path a joystick takes)."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from simpilot.cockpit.hud_spec import MIL_PER_DEG
+from simpilot.cockpit.stick import StickMap, load_stick
+from simpilot.commands.fly import fly
+from simpilot.errors import ConfigError
+from simpilot.runner import LogRequest, run
+from simpilot.sinks.mcap_log import STICK_TOPIC, TIMING_TOPIC, read_log
+from simpilot.task import load_task
+from tests.conftest import ROOT, TASK, designed
+
+A4 = ROOT / "tasks" / "a4_windup_turn.toml"
+
+
+@pytest.fixture(autouse=True)
+def no_screen(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+
+
+@pytest.fixture(scope="module")
+def f14():
+    return load_task(TASK)
+
+
+def test_the_ocm_through_the_virtual_stick_flies_as_the_ocm_itself(f14, tmp_path):
+    """The stick map's inverse and the joystick path change nothing: the same seed gives the OCM's own run
+    (the person pilot's generator is the OCM's), and the log is a person's, with the raw stick."""
+    flight = fly(f14, load_stick(), input_mode="virtual", virtual_pilot="ocm", paced=False, seed=4, duration_s=2.0,
+                 log=LogRequest(tmp_path / "person.mcap"), countdown_s=0)
+    direct = run(f14, designed(f14, "ocm"), seed=4, duration_s=2.0, log_path=tmp_path / "ocm.mcap")
+    person, model = read_log(flight.outcome.log_path), read_log(direct.log_path)
+    assert person.metadata["pilot"] == "person" and person.metadata["operator"] == "person"
+    assert model.metadata["operator"] == "model"
+    for name in ("delta_ep_in", "delta_ap_in", "mu_error_deg", "lambda_deg"):
+        np.testing.assert_allclose(person[name], model[name], rtol=1e-9, atol=1e-12)
+    stick = person.series[STICK_TOPIC]
+    full_scale = {a.control: a.full_scale for a in load_stick().axes}
+    assert stick["y_raw"].shape == (200,) and np.all(stick["device"] == 2.0)  # 2: the virtual joystick
+    # raw y beyond the dead band maps back to the logged stick
+    assert np.all(np.sign(stick["y_raw"]) == np.sign(person["delta_ep_in"][0]))
+    assert np.max(np.abs(stick["y_raw"])) < 1 and np.max(np.abs(person["delta_ep_in"])) < full_scale["delta_ep_in"]
+    assert flight.frames == 120 and any("no scores" in line for line in flight.lines)  # 2 s: inside the run-in
+
+
+def test_a_paced_run_logs_its_lateness_and_the_end_screen_reports_it(f14, tmp_path):
+    flight = fly(f14, load_stick(), input_mode="virtual", virtual_pilot="crossover", seed=1, duration_s=0.5,
+                 log=LogRequest(tmp_path / "paced.mcap"), countdown_s=0)
+    log = read_log(flight.outcome.log_path)
+    timing = log.series[TIMING_TOPIC]
+    assert timing["lateness_s"].shape == (50,) and set(np.unique(timing["overrun"])) <= {0.0, 1.0}
+    assert np.array_equal(timing["overrun"], (timing["lateness_s"] >= 0.01).astype(float))
+    assert "real time: 50 ticks" in log.metadata["realtime"]
+    # the loop's thread under SCHED_FIFO where permitted (this machine's tests run as root), else said so
+    assert log.metadata["realtime"].endswith(("SCHED_FIFO priority 10", "(real-time priority not permitted: see README)"))
+    import gc
+    assert gc.get_freeze_count() == 0 and os.sched_getscheduler(0) == os.SCHED_OTHER  # both given back
+    assert any(line.startswith("real time: 50 ticks") for line in flight.lines)
+    assert any("no scores" in line for line in flight.lines)  # 0.5 s is inside the 20 s run-in
+
+
+def test_hud_pixels_put_the_reticle_and_the_target_where_the_signals_say(f14):
+    import pygame
+
+    from simpilot.cockpit.hud import BACKGROUND, PX_PER_MIL, RETICLE, TARGET, Hud
+    from simpilot.cockpit.window import open_window
+
+    surface = open_window("test")
+    try:
+        hud = Hud(surface, f14.hud, duration_s=10.0, run_in_s=2.0, device=lambda: "")
+        azimuth, elevation, reticle = 1.2, -0.8, 0.5  # deg
+        hud.draw(f14.hud.roles(np.array([azimuth, elevation, reticle, 0.0, 0.0])), 1.0)
+        w, h = surface.get_size()
+        per_deg = MIL_PER_DEG * PX_PER_MIL  # 50 mil = 2.865 deg: 150 px
+        target = (round(w / 2 + azimuth * per_deg), round(h / 2 - elevation * per_deg))
+        centre = (round(w / 2), round(h / 2 - reticle * per_deg))
+        assert surface.get_at(target)[:3] == TARGET
+        assert surface.get_at(centre)[:3] == RETICLE  # the pipper
+        radius = 50 * PX_PER_MIL
+        for angle in np.radians([20, 100, 200, 290]):  # the circle (2 px wide, inside the radius)
+            x, y = centre[0] + (radius - 1) * np.cos(angle), centre[1] - (radius - 1) * np.sin(angle)
+            near = [surface.get_at((int(round(x)) + dx, int(round(y)) + dy))[:3] for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
+            assert RETICLE in near
+        tick = (centre[0] + round(10 * PX_PER_MIL), centre[1] + 4)  # the first 10 mil tick, right of the pipper
+        assert surface.get_at(tick)[:3] == RETICLE
+        assert surface.get_at((centre[0] + round(15 * PX_PER_MIL), centre[1] + 4))[:3] == BACKGROUND
+    finally:
+        pygame.quit()
+
+
+def scripted(monkeypatch, script):
+    """Every virtual joystick moved by `script` (t_s -> raw axes) instead of its pilot."""
+    from simpilot.cockpit import virtual
+
+    def update(self, t_s, displays):
+        self._axes[:2] = script(t_s)
+
+    monkeypatch.setattr(virtual.VirtualJoystick, "update", update)
+
+
+def test_a_joystick_pulled_out_hands_over_to_the_mouse(f14, tmp_path, monkeypatch):
+    """Hot-plug: the removal event of the plugged device (the virtual one's id) switches to the mouse and keys."""
+    import pygame
+
+    from simpilot.cockpit.virtual import VIRTUAL_INSTANCE_ID
+
+    def script(t):
+        if abs(t - 0.3) < 1e-9:
+            pygame.event.post(pygame.event.Event(pygame.JOYDEVICEREMOVED, instance_id=VIRTUAL_INSTANCE_ID))
+        return np.array([0.5, 0.5])
+
+    scripted(monkeypatch, script)
+    flight = fly(f14, load_stick(), input_mode="virtual", virtual_pilot="none", paced=False, seed=0,
+                 duration_s=1.0, log=LogRequest(tmp_path / "plug.mcap"), countdown_s=0)
+    log = read_log(flight.outcome.log_path)
+    device = log.series[STICK_TOPIC]["device"]
+    assert np.all(device[:31] == 2.0) and np.all(device[31:] == 0.0)  # the event is read at the next poll
+    assert np.allclose(log["delta_ep_in"][0, 1:31], load_stick().axes[0].full_scale * (0.5 - 0.02) / 0.98)
+    assert np.all(log["delta_ep_in"][0, 31:] == 0.0)  # the dummy driver's pointer is not in the window
+
+
+def test_closing_the_window_ends_the_run_with_a_finalised_log(f14, tmp_path, monkeypatch):
+    import pygame
+
+    def script(t):
+        if abs(t - 0.25) < 1e-9:
+            pygame.event.post(pygame.event.Event(pygame.QUIT))
+        return np.zeros(2)
+
+    scripted(monkeypatch, script)
+    flight = fly(f14, load_stick(), input_mode="virtual", virtual_pilot="none", paced=False, seed=0,
+                 duration_s=1.0, log=LogRequest(tmp_path / "quit.mcap"), countdown_s=0)
+    log = read_log(flight.outcome.log_path)
+    assert flight.outcome.result.status == "interrupted" and log.metadata["status"] == "interrupted"
+    assert flight.outcome.stopped_by is not None and log.recovered is None
+    assert log.time_s.size == 27  # the close is read at the next poll (0.26 s), which ends after its tick
+
+
+def test_bad_stick_files_and_missing_devices_are_one_clear_error(f14, tmp_path, monkeypatch):
+    text = load_stick().text
+    bad = tmp_path / "stick.toml"
+    bad.write_text(text.replace('axis = "y"', 'axis = "yy"'))
+    with pytest.raises(ConfigError, match=r"unknown axis 'yy'; did you mean 'y'\?"):
+        load_stick(bad)
+    bad.write_text(text.replace("dead_band = 0.02", "dead_band = 1.5", 1))
+    with pytest.raises(ConfigError, match="dead_band"):
+        load_stick(bad)
+    with pytest.raises(ConfigError, match="no axis drives"):
+        StickMap(load_stick(), ("throttle",))
+    with pytest.raises(ConfigError, match=r"no joystick is connected \(--input joystick\)"):
+        fly(f14, load_stick(), input_mode="joystick", duration_s=0.1, countdown_s=0)
+    monkeypatch.delenv("SDL_VIDEODRIVER")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(ConfigError, match="no display to fly in"):
+        fly(f14, load_stick(), input_mode="mouse", duration_s=0.1, countdown_s=0, log=LogRequest(tmp_path / "x.mcap"))
+    assert not list(tmp_path.glob("x*"))  # nothing half-written
+
+
+def test_the_pursuit_flies_with_a_virtual_stick(tmp_path):
+    task = load_task(A4)
+    flight = fly(task, load_stick(), input_mode="virtual", virtual_pilot="crossover", paced=False, seed=2,
+                 duration_s=0.5, log=LogRequest(tmp_path / "a4.mcap"), countdown_s=0)
+    log = read_log(flight.outcome.log_path)
+    assert log.metadata["operator"] == "person" and log["delta_ep_in"].shape == (1, 50)
+    assert np.any(log["delta_ep_in"] != 0)
+
+
+def test_only_fly_imports_pygame():
+    code = ("import sys; import simpilot.cli, simpilot.runner, simpilot.task, simpilot.pilots.person; "
+            "assert 'pygame' not in sys.modules, 'pygame imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, env=os.environ | {"PYTHONPATH": str(ROOT)})
+
+
+class ScriptedInput:
+    """A `StickInput` without pygame: a virtual joystick's axes read directly."""
+
+    paced, kind, describe = False, "virtual", "scripted"
+
+    def __init__(self, joystick):
+        self.joystick = joystick
+
+    def reset(self, rng):
+        self.joystick.reset(rng)
+
+    def poll(self, t_s, displays):
+        self.joystick.update(t_s, displays)
+        return np.array([self.joystick.get_axis(i) for i in range(self.joystick.get_numaxes())])
+
+    def close(self):
+        self.joystick.close()
+
+
+def test_the_person_pilot_follows_the_pilot_protocol(f14):
+    import json
+
+    from simpilot.cockpit.virtual import VirtualJoystick
+    from simpilot.pilots.person import PersonPilot
+
+    stick_map = StickMap(load_stick(), f14.controls)
+    joystick = VirtualJoystick(stick_map.n_axes, pilot=designed(f14, "ocm"), stick_map=stick_map)
+    person = PersonPilot(f14.displays, stick_map, ScriptedInput(joystick), f14.dt_s)
+    assert person.needs.max_replicas == 1 and not person.needs.realtime  # unpaced: only a virtual stick
+    assert person.controls == f14.controls and person.predict(f14.plant) is None
+    displays = np.random.default_rng(0).standard_normal((20, 1, len(f14.displays)))
+
+    def steps():
+        person.reset(np.random.default_rng(3), 1)
+        return np.array([person.step(d).copy() for d in displays])
+
+    a, b = steps(), steps()
+    assert a.shape == (20, 1, len(f14.controls)) and np.array_equal(a, b)  # reset again: the same run
+    telemetry = person.telemetry()["stick"]
+    assert set(telemetry) == {"x_raw", "y_raw", "device"} and telemetry["y_raw"].shape == (20,)
+    np.testing.assert_allclose(stick_map.apply(np.array([telemetry["x_raw"][5], telemetry["y_raw"][5]])), a[5, 0])
+    json.dumps(person.parameters())
+    person.close()
+    person.close()
