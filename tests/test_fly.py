@@ -47,7 +47,7 @@ def test_the_ocm_through_the_virtual_stick_flies_as_the_ocm_itself(f14, tmp_path
     # raw y beyond the dead band maps back to the logged stick
     assert np.all(np.sign(stick["y_raw"]) == np.sign(person["delta_ep_in"][0]))
     assert np.max(np.abs(stick["y_raw"])) < 1 and np.max(np.abs(person["delta_ep_in"])) < full_scale["delta_ep_in"]
-    assert flight.frames == 120 and any("no scores" in line for line in flight.lines)  # 2 s: inside the run-in
+    assert 1 <= flight.frames < 120 and any("no scores" in line for line in flight.lines)  # 2 s: inside the run-in
 
 
 def test_a_paced_run_logs_its_lateness_and_the_end_screen_reports_it(f14, tmp_path):
@@ -64,6 +64,7 @@ def test_a_paced_run_logs_its_lateness_and_the_end_screen_reports_it(f14, tmp_pa
     assert gc.get_freeze_count() == 0 and os.sched_getscheduler(0) == os.SCHED_OTHER  # both given back
     assert any(line.startswith("real time: 50 ticks") for line in flight.lines)
     assert any("no scores" in line for line in flight.lines)  # 0.5 s is inside the 20 s run-in
+    assert 25 <= flight.frames <= 31  # 60 Hz of wall-clock time over 0.5 s
 
 
 def test_hud_pixels_put_the_reticle_and_the_target_where_the_signals_say(f14):
@@ -175,7 +176,7 @@ def test_the_pursuit_flies_with_a_virtual_stick(tmp_path):
 
 def test_only_fly_imports_pygame():
     code = ("import sys; import simpilot.cli, simpilot.runner, simpilot.task, simpilot.pilots.person; "
-            "assert 'pygame' not in sys.modules, 'pygame imported'")
+            "assert 'pygame' not in sys.modules and 'rerun' not in sys.modules, 'pygame or rerun imported'")
     subprocess.run([sys.executable, "-c", code], check=True, env=os.environ | {"PYTHONPATH": str(ROOT)})
 
 

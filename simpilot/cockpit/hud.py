@@ -8,14 +8,16 @@ every `tick_mil` (the seed names the spacing, not the layout). All in the boresi
 `pitch` below the boresight, tilted by `bank`) and a bank pointer on a scale at the top. Text: the run
 timer, the countdown to the scoring window, progress, the input device.
 
-Frames are drawn every 1 / `frame_hz` of simulated time (about 60 Hz against the loop's 100 Hz), in the
-loop's thread after the tick's controls, so drawing shares each tick's slack; `benchmarks/realtime.py`
-measures that the ticks keep their deadlines with it.
+Frames are drawn every 1 / `frame_hz` of wall-clock time (about 60 Hz against the loop's 100 Hz), in the
+loop's thread after the tick's controls, so drawing shares each tick's slack (`benchmarks/realtime.py`
+measures that the ticks keep their deadlines with it); an unpaced run (a virtual stick) is not slowed
+by drawing more frames than a screen shows.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from typing import Callable
 
 import numpy as np
@@ -47,7 +49,7 @@ class Hud:
         self.font = pygame.font.Font(None, 26)
         self.big = pygame.font.Font(None, 120)
         self.frames = 0
-        self._next_frame_s = 0.0
+        self._next_frame_wall_s = 0.0
         self.dt_s = 0.01
 
     # --- geometry: boresight frame (mil) -> pixels ---------------------------------------------------
@@ -59,14 +61,14 @@ class Hud:
 
     def start(self, stream: Stream) -> None:
         self.dt_s = stream.dt_s
-        self.frames, self._next_frame_s = 0, 0.0
+        self.frames, self._next_frame_wall_s = 0, 0.0
 
     def record(self, k: int, values: np.ndarray) -> None:
-        t = k * self.dt_s
-        if t + 1e-9 < self._next_frame_s:
+        now = time.perf_counter()
+        if now < self._next_frame_wall_s:
             return
-        self._next_frame_s += 1.0 / self.frame_hz
-        self.draw(self.spec.roles(values[0]), t)
+        self._next_frame_wall_s = max(self._next_frame_wall_s + 1.0 / self.frame_hz, now)  # no catching up
+        self.draw(self.spec.roles(values[0]), k * self.dt_s)
         pygame.display.flip()
         self.frames += 1
 

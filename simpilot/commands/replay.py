@@ -8,12 +8,13 @@ import threading
 
 from ..errors import SimpilotError
 from ..resources import size_text
-from ..viewers.rerun_replay import Replay
 
 
 def main(args: argparse.Namespace) -> int:
     if args.save is not None and args.web:
         raise SimpilotError("replay: --save and --web conflict (write a file or serve the web viewer)")
+    from ..viewers.rerun_replay import Replay  # rerun is imported by the commands that draw with it only
+
     replay = Replay(args.log, args.replicas)
     c = replay.stream
     what = f"{c.n_ticks} tick(s) of {c.replicas.size} replica(s) of {args.log}"
