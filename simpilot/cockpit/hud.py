@@ -25,6 +25,7 @@ import pygame
 
 from ..blocks import Stream
 from .hud_spec import MIL_PER_DEG, HudSpec
+from .window import ends_run
 
 PX_PER_MIL = 3.0
 BACKGROUND = (8, 12, 10)
@@ -143,7 +144,7 @@ class Hud:
             until = pygame.time.get_ticks() + 1000
             while pygame.time.get_ticks() < until:
                 for event in pygame.event.get():
-                    if event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE):
+                    if ends_run(event):
                         raise KeyboardInterrupt
                 self.surface.fill(BACKGROUND)
                 self._reticle(0.0)

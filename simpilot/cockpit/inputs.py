@@ -15,6 +15,7 @@ import pygame
 from ..errors import ConfigError
 from .stick import INPUTS, StickConfig, StickMap
 from .virtual import VirtualJoystick
+from .window import ends_run
 
 
 class PygameInput:
@@ -87,7 +88,7 @@ class PygameInput:
 
     def _events(self) -> None:
         for event in pygame.event.get():
-            if event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE):
+            if ends_run(event):
                 if not self._quit_sent:  # ends the run like Ctrl-C: at a tick boundary, the log finalised
                     self._quit_sent = True
                     signal.raise_signal(signal.SIGINT)

@@ -49,6 +49,11 @@ def open_window(title: str, size_px: tuple[int, int] = SIZE_PX) -> pygame.Surfac
     return surface
 
 
+def ends_run(event: pygame.event.Event) -> bool:
+    """The person asks to stop: the window's close button or Esc."""
+    return event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE)
+
+
 def headless() -> bool:
     """The window is drawn in memory only (nobody can see it)."""
     return pygame.display.get_driver() in HEADLESS_DRIVERS

@@ -82,9 +82,10 @@ def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pil
         raise ConfigError(f"{task.path}: no [hud] table: a person cannot fly this task (nothing says what to draw)")
     stick_map = StickMap(stick, task.controls)
     model = virtual = None
+    by_name = virtual_pilot is None or isinstance(virtual_pilot, str)  # one of the task's (else a block given)
     if input_mode == "virtual":
         model = virtual_pilot
-        if not hasattr(model, "step"):
+        if by_name:
             with progress.stage(f"designing the {virtual_pilot or 'ocm'} pilot of the virtual stick"):
                 model = task.make_pilot(virtual_pilot or "ocm")
         virtual = VirtualJoystick(stick_map.n_axes, pilot=model, stick_map=stick_map)
@@ -93,7 +94,7 @@ def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pil
     surface = open_window(f"simpilot fly: {task.title}")
     try:
         stick_input = PygameInput(stick, stick_map, surface, mode=input_mode, virtual=virtual, paced=paced)
-        prediction = _prediction(task, None if hasattr(virtual_pilot, "step") else model)  # the task's own OCM
+        prediction = _prediction(task, model if by_name else None)  # the task's own OCM
         person = PersonPilot(task.displays, stick_map, stick_input, task.dt_s)
         duration = task.duration_s if duration_s is None else duration_s
         hud = Hud(surface, task.hud, duration_s=duration, run_in_s=task.run_in_s, device=lambda: stick_input.notice)
