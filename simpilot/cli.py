@@ -20,6 +20,7 @@ from .commands import compare, fit, fly, info, montecarlo, predict, recover, rep
 from .comparisons import COMPARISONS
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .errors import Interrupted, SimpilotError
+from .executors import ENV_SCHEDULER
 from .cockpit.stick import INPUTS
 from .pilots import PILOTS
 
@@ -90,6 +91,14 @@ def replica_span(text: str) -> slice:
 
 SEED = integer(0, 2**128 - 1)
 COUNT = integer(1)
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """Where a command's batches run (default: this machine's processes)."""
+    parser.add_argument("--cluster", default=None, metavar="local:N",
+                        help="run on a Dask LocalCluster of N worker processes started here")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help=f"run on the Dask cluster of this scheduler (default: ${ENV_SCHEDULER} if set)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -172,8 +181,17 @@ def _parser() -> argparse.ArgumentParser:
                     help="relative agreement bound, >= 0 (default 0.02): a score agrees within it of the model's "
                          "prediction (or in the 95%% interval), or within it of the simulated loop's exact "
                          "statistics when those lie within it of the model's")
-    mc.add_argument("--chunks", type=integer(1, 1024), default=2,
-                    help="seeded sub-batches run in parallel processes (default 2; results depend on it)")
+    mc.add_argument("--chunks", type=integer(1, 100000), default=2,
+                    help="seeded sub-batches per point, run in parallel (default 2; results depend on it and the seed "
+                         "only, not on where they run)")
+    mc.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="a campaign: every combination of the values of the dotted task-file keys swept (e.g. "
+                         "pilots.ocm.delay_s=0.2,0.3); repeat for a grid")
+    mc.add_argument("--table", type=file_path, default=None, metavar="NAME.csv",
+                    help="the campaign's per-replica table (default with --sweep: logs/campaigns/TASK-PILOTS-seedN.csv)")
+    mc.add_argument("--resume", type=file_path, default=None, metavar="NAME.csv",
+                    help="go on with a campaign's table: run only the chunks it does not hold (the same options)")
+    add_executor_options(mc)
 
     cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
     cp.add_argument("name", choices=sorted([*COMPARISONS, "run"]))
@@ -181,6 +199,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="with `run`: the log whose describing function and remnant are drawn")
     cp.add_argument("--task", type=file_path, default=None, help="task file (default: the shipped one)")
     cp.add_argument("--out", type=file_path, default=None, help="output folder (default logs/compare/NAME)")
+    add_executor_options(cp)
 
     pr = sub.add_parser("predict", help="a pilot model's steady-state predictions for a task")
     pr.add_argument("task", type=file_path)
@@ -212,6 +231,10 @@ def _conflicts(args: argparse.Namespace) -> str | None:
     if args.command == "compare" and (args.name == "run") != (args.log is not None):
         return ("compare: `run` takes the LOG.mcap to draw" if args.name == "run"
                 else f"compare: {args.name} takes no log (only `compare run LOG.mcap` does)")
+    if args.command in ("montecarlo", "compare") and args.cluster and args.scheduler:
+        return f"{args.command}: --cluster conflicts with --scheduler"
+    if args.command == "montecarlo" and args.table and args.resume:
+        return "montecarlo: --table conflicts with --resume (the resumed table is the campaign's)"
     if args.command == "run" and args.log_replicas is not None:
         if args.log_replicas.start >= args.replicas:
             return f"run: --log-replicas starts at replica {args.log_replicas.start}, beyond the {args.replicas} run"

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import progress
+from .blocks import Pilot
 from .errors import SimulationError
 from .prediction import Prediction
 from .runner import run_scores
@@ -76,11 +77,24 @@ class MonteCarloReport:
         return None if self.prediction is None else self.prediction.slowest_decay_per_s
 
 
-def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
-               run_in_s: float | None = None, window_s: float | None = None,
-               chunks: int = 1) -> MonteCarloReport:
-    if n_replicas < 2:
-        raise SimulationError("a Monte Carlo check needs at least 2 replicas")
+@dataclass(frozen=True)
+class Plan:
+    """A Monte Carlo check made ready: the pilot designed on the task, its prediction, the run-in and window."""
+
+    task: Task  # with the run-in the check uses
+    pilot_name: str
+    pilot: Pilot
+    prediction: Prediction | None
+    window_s: float
+
+    @property
+    def duration_s(self) -> float:
+        return self.task.run_in_s + self.window_s
+
+
+def plan(task: Task, pilot_name: str, run_in_s: float | None = None, window_s: float | None = None) -> Plan:
+    """Design the pilot and its prediction; the run-in by default is the task's, lengthened on a linear vehicle
+    until the loop's slowest mode has lost all but `RUN_IN_VARIANCE_FRACTION` of its variance."""
     if window_s is not None and not window_s > 0:
         raise SimulationError(f"the Monte Carlo window must be > 0 s, got {window_s:g}")
     if run_in_s is not None and not run_in_s >= 0:
@@ -96,9 +110,14 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
             run_in_s = max(run_in_s, np.log(1 / RUN_IN_VARIANCE_FRACTION) / (2 * decay))
         run_in_s = float(np.ceil(run_in_s / task.dt_s) * task.dt_s)
     window = task.measurement_s if window_s is None else window_s
-    long = dataclasses.replace(task, run_in_s=run_in_s)
-    scores, wall = run_scores(long, pilot, n_replicas=n_replicas, seed=seed, duration_s=run_in_s + window, chunks=chunks,
-                              desc=f"Monte Carlo, {pilot_name}")
+    if window < task.dt_s:
+        raise SimulationError(f"the Monte Carlo window ({window:g} s) is shorter than one tick ({task.dt_s:g} s)")
+    return Plan(dataclasses.replace(task, run_in_s=run_in_s), pilot_name, pilot, pred, window)
+
+
+def report(p: Plan, scores: dict[str, np.ndarray], wall_s: float, chunks: int) -> MonteCarloReport:
+    """The replicas' scores (per replica, over the window) against the plan's prediction."""
+    pred = p.prediction
     checks = []
     for name, rms in scores.items():
         est = mean_ci(rms**2)
@@ -109,4 +128,22 @@ def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
             None if pred is None else pred.rms(name, "discrete"),
             float(np.sqrt(est.mean)), float(np.sqrt(max(lo, 0.0))), float(np.sqrt(hi)),
         ))
-    return MonteCarloReport(pilot_name, pred, n_replicas, task.disturbance.kind, run_in_s, window, checks, wall, chunks)
+    n_replicas = len(next(iter(scores.values())))
+    return MonteCarloReport(p.pilot_name, pred, n_replicas, p.task.disturbance.kind, p.task.run_in_s, p.window_s,
+                            checks, wall_s, chunks)
+
+
+def check_replicas(n_replicas: int) -> None:
+    if n_replicas < 2:
+        raise SimulationError("a Monte Carlo check needs at least 2 replicas")
+
+
+def montecarlo(task: Task, pilot_name: str, n_replicas: int, seed: int = 0,
+               run_in_s: float | None = None, window_s: float | None = None,
+               chunks: int = 1) -> MonteCarloReport:
+    """`n_replicas` in `chunks` (`runner.run_scores`, on the current executor) against the pilot's prediction."""
+    check_replicas(n_replicas)
+    p = plan(task, pilot_name, run_in_s, window_s)
+    scores, wall = run_scores(p.task, p.pilot, n_replicas=n_replicas, seed=seed, duration_s=p.duration_s,
+                              chunks=chunks, desc=f"Monte Carlo, {pilot_name}")
+    return report(p, scores, wall, chunks)

@@ -14,10 +14,15 @@ from tqdm import tqdm
 
 #: work shorter than this shows no progress line
 DELAY_S = 2.0
+tqdm.monitor_interval = 0  # no monitor thread in a process that forks a batch's workers
+
+
+#: a batch's worker processes show no lines of their own (their client shows the batch's)
+SILENT = False
 
 
 def enabled() -> bool:
-    return sys.stderr.isatty()
+    return not SILENT and sys.stderr.isatty()
 
 
 def bar(total: float, desc: str, unit: str = "s sim") -> tqdm:

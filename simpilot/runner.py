@@ -1,5 +1,5 @@
 """One run of a task: its blocks in the loop with the score and log sinks, and the log's lifecycle;
-batches of replicas split into seeded chunks run in parallel processes.
+batches of replicas split into seeded chunks, run by the current executor (`executors`).
 
 A completed or interrupted (Ctrl-C, SIGTERM) run leaves a finalised MCAP whose metadata says which;
 any error removes the unfinished log; a killed run leaves a recoverable ``.partial``.
@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
-import multiprocessing
 import platform
-import signal
 import time
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
@@ -20,12 +18,11 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__, noise, progress
-from . import loop as loop_module
+from . import __version__, executors, noise
 from .blocks import Pilot, Sink
-from .errors import Interrupted, SimpilotError, SimulationError
+from .errors import Interrupted
 from .loop import Loop, RunResult, Timing, stopping_on_signals
-from .resources import LogPlan, check_memory
+from .resources import MEASURED_FROM_REPLICAS, LogPlan, check_memory
 from .sinks.mcap_log import TIMING_TOPIC, McapLog, Series
 from .sinks.scores import ScoreAccumulator
 from .task import Task
@@ -163,120 +160,59 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall, stopped)
 
 
-def _init_worker() -> None:
-    """A worker process: Ctrl-C is its parent's to handle (it ends the workers), SIGTERM kills it."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    loop_module.HANDLE_SIGNALS = False
+def _chunk(shared: tuple[Task, Pilot], args: tuple, report: Callable[[float], None]) -> dict[str, np.ndarray]:
+    """A job of `chunk_jobs`: one unlogged chunk's per-replica scores (its memory checked where it runs), its
+    replica-seconds to `report`."""
+    task, pilot = shared
+    n_replicas, seed, duration_s, inline = args
 
+    def ticks(k: int, _lateness) -> None:
+        report(k * task.dt_s * n_replicas)
 
-def _counter(done, n_replicas: int, dt_s: float, then: Callable[[], None] | None = None):
-    """A loop progress callback adding this chunk's replica-seconds to `done` (a multiprocessing.Value
-    every chunk of the batch shares)."""
-    last = [0]
-
-    def update(k: int, _lateness) -> None:
-        with done.get_lock():
-            done.value += (k - last[0]) * dt_s * n_replicas
-        last[0] = k
-        if then is not None:
-            then()
-
-    return update
-
-
-def _chunk_scores(task: Task, pilot: Pilot, n_replicas: int, seed: np.random.SeedSequence,
-                  duration_s: float, chunks: int, progress=None) -> dict[str, np.ndarray]:
-    with noise.drawn_inline() if chunks > 1 else contextlib.nullcontext():  # every core runs a chunk
-        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s, progress=progress,
-                  memory_checked=True)
+    with noise.drawn_inline() if inline else contextlib.nullcontext():  # every core runs a chunk
+        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s, progress=ticks)
     if out.stopped_by is not None:  # the batch ends as interrupted
         raise Interrupted(out.stopped_by)
     return out.scores
 
 
-def _worker(conn, task: Task, pilot: Pilot, n_replicas: int, seed: np.random.SeedSequence, duration_s: float,
-            chunks: int, done) -> None:
-    """A chunk in a forked process (the blocks as they were at the fork): sends ("scores", scores) or
-    ("error", a SimpilotError)."""
-    _init_worker()
-    try:
-        result = ("scores", _chunk_scores(task, pilot, n_replicas, seed, duration_s, chunks,
-                                          _counter(done, n_replicas, task.dt_s)))
-    except SimpilotError as exc:
-        result = ("error", exc)
-    except BaseException as exc:  # noqa: BLE001 (reported in the parent as one line)
-        result = ("error", SimulationError(f"a Monte Carlo worker failed: {type(exc).__name__}: {exc}"))
-    conn.send(result)
-    conn.close()
+def chunk_sizes(n_replicas: int, chunks: int) -> list[int]:
+    """Replicas per chunk: as even as they divide, the first ones one larger."""
+    chunks = max(1, min(chunks, n_replicas))
+    return [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
 
 
-def _check_alive(workers: list) -> None:
-    """A worker that died (killed, out of memory) is one error, not a hang (one that answered exits 0)."""
-    for proc, _ in workers:
-        if proc.exitcode not in (None, 0):
-            raise SimulationError(f"a Monte Carlo worker process (pid {proc.pid}) died with exit code "
-                                  f"{proc.exitcode} (killed, or out of memory?)")
-
-
-def _collect(workers: list, show: Callable[[], None]) -> list[dict[str, np.ndarray]]:
-    """Every worker's scores."""
-    parts = []
-    for proc, conn in workers:
-        while not conn.poll(0.5):
-            show()
-        try:
-            kind, value = conn.recv()
-        except EOFError:
-            raise SimulationError(f"a Monte Carlo worker process (pid {proc.pid}) died mid-answer") from None
-        if kind == "error":
-            raise value
-        parts.append(value)
-    return parts
+def chunk_jobs(task: Task, pilot: Pilot, n_replicas: int, seed: int, duration_s: float, chunks: int,
+               label: str = "") -> list[executors.Job]:
+    """An unlogged batch as seeded chunks: chunk i of several seeded by SeedSequence(seed).spawn(chunks)[i], a
+    single chunk by the plain seed. Results depend on (seed, chunks) only, wherever the chunks run."""
+    sizes = chunk_sizes(n_replicas, chunks)
+    seeds = [seed] if len(sizes) == 1 else np.random.SeedSequence(seed).spawn(len(sizes))
+    shared = (task, pilot)
+    return [executors.Job(_chunk, shared, (n, s, duration_s, len(sizes) > 1), n * duration_s, label)
+            for n, s in zip(sizes, seeds)]
 
 
 def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,
                chunks: int = 1, desc: str = "Monte Carlo") -> tuple[dict[str, np.ndarray], float]:
-    """Per-replica scores of an unlogged batch, split into `chunks` seeded sub-batches run in parallel:
-    chunk i seeded by SeedSequence(seed).spawn(chunks)[i], the first in this process and the others in
-    forked worker processes; a single chunk runs here with the plain seed. Results depend on (seed,
-    chunks) only. A progress line (replica-seconds of every chunk) shows on a terminal; an interrupted
-    or failed batch leaves no worker running."""
+    """Per-replica scores of an unlogged batch of `chunk_jobs`, run by the current executor (`executors.using`;
+    default: this machine's processes), with a progress line of every chunk's replica-seconds on a terminal.
+    An interrupted or failed batch leaves no worker running."""
     t0 = time.perf_counter()
-    chunks = max(1, min(chunks, n_replicas))
-    check_memory(Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s), n_replicas)
-    with progress.bar(n_replicas * duration_s, desc, unit="replica-s") as line:
-        if chunks == 1:
-            scores = _chunk_scores(task, pilot, n_replicas, seed, duration_s, 1,
-                                   progress.run_ticks(line, task.dt_s * n_replicas))
-            return scores, time.perf_counter() - t0
-        sizes = [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
-        seeds = np.random.SeedSequence(seed).spawn(chunks)
-        context = multiprocessing.get_context("fork")
-        done = context.Value("d", 0.0)
+    executor = executors.current()
+    check_local_memory(executor, task, pilot, chunk_sizes(n_replicas, chunks))
+    parts = executor.run(chunk_jobs(task, pilot, n_replicas, seed, duration_s, chunks), desc)
+    return concatenate(parts), time.perf_counter() - t0
 
-        workers: list = []
 
-        def show() -> None:  # every simulated second of this process's chunk, and while waiting
-            line.update(done.value - line.n)
-            _check_alive(workers)
+def check_local_memory(executor: executors.Executor, task: Task, pilot: Pilot, sizes: list[int]) -> None:
+    """Refuse, before any chunk starts, the replicas this machine would hold at once (each chunk checks its own
+    replicas too, where it runs)."""
+    n = executor.local_replicas(sizes)
+    if n >= MEASURED_FROM_REPLICAS:
+        check_memory(Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s), n)
 
-        try:
-            # forked before this process's chunk starts: each worker has the blocks before any reset
-            for n, s in zip(sizes[1:], seeds[1:]):
-                receive, send = context.Pipe(duplex=False)
-                proc = context.Process(target=_worker, args=(send, task, pilot, n, s, duration_s, chunks, done),
-                                       daemon=True)
-                proc.start()
-                send.close()
-                workers.append((proc, receive))
-            first = _chunk_scores(task, pilot, sizes[0], seeds[0], duration_s, chunks,
-                                  _counter(done, sizes[0], task.dt_s, show))
-            parts = [first] + _collect(workers, show)
-        finally:
-            for proc, _ in workers:
-                if proc.is_alive():
-                    proc.terminate()
-                proc.join()
-    scores = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
-    return scores, time.perf_counter() - t0
+
+def concatenate(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Chunks' per-replica scores, one after the other."""
+    return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}

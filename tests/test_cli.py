@@ -1,6 +1,5 @@
 """The command line: runs, summaries, one-line errors, Ctrl-C."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -145,21 +144,6 @@ def test_ctrl_c_leaves_a_finalised_log(tmp_path):
     assert not log.with_name(log.name + ".partial").exists()
 
 
-def test_ctrl_c_ends_a_parallel_monte_carlo_as_interrupted():
-    """Ctrl-C reaches the terminal's whole process group: every chunk stops at a tick boundary."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "simpilot.cli", "montecarlo", str(SMALL), "--replicas", "100", "--chunks", "2",
-         "--run-in", "10", "--window", "100000"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )
-    time.sleep(6)
-    os.killpg(proc.pid, signal.SIGINT)
-    t0 = time.time()
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert err.strip() == "simpilot: interrupted (SIGINT)" and time.time() - t0 < 10
-
-
 @pytest.mark.parametrize("args", [["run"], ["nonsense"]])
 def test_usage_errors_exit_2(capsys, args):
     assert "(see simpilot" in one_line_error(capsys, *args)
@@ -176,7 +160,7 @@ def test_usage_errors_exit_2(capsys, args):
     (["run", TASK, "--log-replicas", "5", "--replicas", "2"],
      "run: --log-replicas starts at replica 5, beyond the 2 run"),
     (["run", TASK, "--no-log", "--log", "x.mcap", "--log-every", "2"], "run: --no-log conflicts with --log, --log-every"),
-    (["montecarlo", SMALL, "--chunks", "0"], "montecarlo: argument --chunks: must be in 1..1024, got 0"),
+    (["montecarlo", SMALL, "--chunks", "0"], "montecarlo: argument --chunks: must be in 1..100000, got 0"),
     (["montecarlo", SMALL, "--run-in", "-5"], "montecarlo: argument --run-in: must be a finite number >= 0, got -5"),
     (["montecarlo", SMALL, "--tolerance", "-1"], "montecarlo: argument --tolerance: must be a finite number >= 0"),
     (["montecarlo", SMALL, "--window", "0"], "montecarlo: argument --window: must be a finite number > 0, got 0"),

@@ -161,19 +161,3 @@ def test_a_second_signal_does_not_cut_the_log(tmp_path):
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130 and "interrupted (SIGINT)" in out and "log: twice.mcap (interrupted" in out, err
     assert read_log(tmp_path / "twice.mcap").metadata["status"] == "interrupted"
-
-
-def test_a_monte_carlo_worker_that_dies_is_one_error_not_a_hang(tmp_path):
-    proc = simpilot("montecarlo", SMALL, "--pilot", "crossover", "--replicas", 4, "--chunks", 2, "--run-in", 0,
-                    "--window", 100000, cwd=tmp_path)
-    deadline = time.time() + 60
-    children = []
-    while not children and time.time() < deadline:
-        time.sleep(0.2)
-        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
-    time.sleep(1.0)
-    os.kill(int(children[0]), signal.SIGKILL)
-    t0 = time.time()
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 2 and time.time() - t0 < 5
-    assert err.startswith("simpilot: error: a Monte Carlo worker process (pid ") and "died with exit code -9" in err

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from .. import executors
 from ..comparisons import run_comparison
 from ..data import resolve
 
@@ -20,7 +21,8 @@ def main(args: argparse.Namespace) -> int:
 
         written = report(args.log, out, sys.stderr.isatty())
     else:
-        written = run_comparison(args.name, out, args.task and resolve(args.task), progress=sys.stderr.isatty())
+        with executors.opened(args.cluster, args.scheduler):
+            written = run_comparison(args.name, out, args.task and resolve(args.task), progress=sys.stderr.isatty())
     print(f"{args.name}: {len(written)} files in {out} ({time.perf_counter() - t0:.1f} s)")
     for path in written:
         print(f"  {path}")

@@ -1,66 +1,143 @@
-"""`simpilot montecarlo TASK`: replicas against the pilot models' steady-state predictions."""
+"""`simpilot montecarlo TASK`: replicas against the pilot models' steady-state predictions, at one point or at
+every point of ``--sweep``s (a campaign), on this machine or a Dask cluster."""
 
 from __future__ import annotations
 
 import argparse
+import csv
+from pathlib import Path
 
+from .. import executors
+from ..campaign import Campaign, Outcome, Prepared, parse_sweep, prepare, run_campaign
 from ..data import resolve
 from ..errors import SimulationError
-from ..montecarlo import montecarlo
+from ..montecarlo import MonteCarloReport
+from ..results_table import ResultsTable, cell, free_path
+from ..runner import chunk_sizes
 from ..task import load_task
 
 #: exit code of a Monte Carlo whose replicas disagree with a prediction
 EXIT_DISAGREES = 1
+#: where a campaign's table goes unless --table names it
+CAMPAIGNS = Path("logs") / "campaigns"
 
 
 def _pct(x: float | None) -> str:
     return "" if x is None else f"{100 * x:+.2f}%"
 
 
-def main(args: argparse.Namespace) -> int:
-    task = load_task(resolve(args.task), args.disturbance, args.variant)
-    reports = []
+def _campaign(args: argparse.Namespace) -> Campaign:
+    return Campaign(resolve(args.task), tuple(args.pilot or ["ocm"]), tuple(parse_sweep(s) for s in args.sweep),
+                    args.replicas, args.seed, args.chunks, args.disturbance, args.variant, args.run_in, args.window)
+
+
+def _table(args: argparse.Namespace, c: Campaign, prep: Prepared, definition: dict) -> ResultsTable | None:
+    """The campaign's table: resumed, named, or (a sweep) the next free name in logs/campaigns/."""
+    if args.resume:
+        return ResultsTable.resume(args.resume, definition, c.keys, prep.scores, chunk_sizes(c.n_replicas, c.chunks))
+    if args.table is None and not c.sweeps:
+        return None
+    path = args.table or CAMPAIGNS / f"{c.task_path.stem}-{'-'.join(c.pilots)}-seed{c.seed}.csv"
+    return ResultsTable.create(free_path(path), definition, c.keys, prep.scores)
+
+
+def _print_report(rep: MonteCarloReport, seed: int, tolerance: float) -> list[str]:
+    """The report's table; the scores that disagree."""
     disagree = []
-    print(task.title)
+    decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
+    print(f"  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
+          f"seed {seed}, {rep.chunks} chunk(s)")
+    if rep.prediction is not None:
+        print(f"  continuous: {rep.prediction.model}")
+    print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
+    print(f"  {'score':<14} {'continuous':>10} {'discrete':>10} {'Monte Carlo':>10} {'95% CI':>21} "
+          f"{'MC/cont':>8} {'MC/disc':>8}  agrees (<= {100 * tolerance:g}% or in CI, or via discrete)")
+    for c in rep.checks:
+        cont = "" if c.continuous is None else f"{c.continuous:.4g}"
+        disc = "" if c.discrete is None else f"{c.discrete:.4g}"
+        agree = c.verdict(tolerance)
+        verdict = "" if agree is None else ("yes" if agree else "NO")
+        if agree is False:
+            disagree.append(c.name)
+        print(f"  {c.name:<14} {cont:>10} {disc:>10} {c.mc:>10.4g} {f'[{c.mc_low:.4g}, {c.mc_high:.4g}]':>21} "
+              f"{_pct(c.difference(c.continuous)):>8} {_pct(c.difference(c.discrete)):>8}  {verdict}")
+    return disagree
+
+
+def write_points(path: Path, keys: tuple[str, ...], outcomes: list[Outcome], tolerance: float) -> None:
+    """Per point, pilot and score: the prediction beside the Monte Carlo (``NAME.points.csv``)."""
+    columns = ["point", *keys, "pilot", "score", "continuous", "discrete", "monte_carlo", "ci_low", "ci_high",
+               "mc_over_continuous", "agrees", "note"]
+    rows = []
+    for o in outcomes:
+        values = [o.point.index, *(v for _, v in o.point.values), o.pilot]
+        if o.report is None:
+            rows.append(values + [""] * 8 + [f"did not finish: {o.error}"])
+            continue
+        for c in o.report.checks:
+            agree = c.verdict(tolerance)
+            rows.append(values + [c.name, c.continuous, c.discrete, c.mc, c.mc_low, c.mc_high,
+                                  None if c.difference(c.continuous) is None else 1 + c.difference(c.continuous),
+                                  "" if agree is None else ("yes" if agree else "no"), ""])
+    with path.open("w", encoding="utf-8", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows([columns, *[[cell(v) for v in r] for r in rows]])
+
+
+def main(args: argparse.Namespace) -> int:
+    c = _campaign(args)
+    base = load_task(c.task_path, c.disturbance, c.variant)
+    print(base.title)
     print("  MC = sqrt(mean window mean square) [95% CI]; continuous = the pilot model's own prediction; "
           "discrete = exact statistics of the simulated loop with this disturbance")
-    for name in args.pilot or ["ocm"]:
-        task.check_pilot(name)  # every pilot refused before the first one runs
-    diverged = []
-    for name in args.pilot or ["ocm"]:
+    points = c.points()
+    with executors.opened(args.cluster, args.scheduler) as executor:
+        print(f"  {len(points)} point(s) x {len(c.pilots)} pilot(s) x {len(chunk_sizes(c.n_replicas, c.chunks))} "
+              f"chunk(s) on {executor.description}")
+        prep = prepare(c)
+        table = _table(args, c, prep, c.definition(base))
+        if table is not None:
+            print(f"  table: {table.path}" + (f" ({len(table.done)} chunk(s) already in it)" if table.done else ""))
+        n_jobs = len(prep.plans) * len(chunk_sizes(c.n_replicas, c.chunks)) - (0 if table is None else len(table.done))
+        if 0 < n_jobs < executor.workers:
+            print(f"  note: {n_jobs} chunk(s) to run on {executor.workers} workers; --chunks sets how many per point")
         try:
-            rep = montecarlo(task, name, args.replicas, args.seed, args.run_in, args.window, args.chunks)
-        except SimulationError as exc:  # a pilot the flown vehicle throws off is a result, not the end of the check
-            if len(args.pilot or ["ocm"]) == 1:
-                raise
-            print(f"\n  Monte Carlo: pilot {name}: did not finish: {exc}")
-            diverged.append(name)
+            outcomes = run_campaign(prep, table)
+        except KeyboardInterrupt:
+            if table is not None:
+                print(f"  interrupted: {len(table.done)} chunk(s) are kept in {table.path}; the same command with "
+                      f"--resume {table.path} runs the rest")
+            raise
+        finally:
+            if table is not None:
+                table.close()
+    if len(outcomes) == 1 and outcomes[0].report is None:
+        raise SimulationError(outcomes[0].error)
+    disagree, unfinished = [], []
+    for o in outcomes:
+        print()
+        if o.point.values:
+            print(f"  point {o.point.index}: {o.point.label}")
+        if o.report is None:
+            print(f"  Monte Carlo: pilot {o.pilot}: did not finish: {o.error}")
+            unfinished.append(f"{o.pilot} at point {o.point.index}" if o.point.values else o.pilot)
             continue
-        reports.append(rep)
-        decay = "" if rep.slowest_decay_per_s is None else f" (slowest loop mode decays at {rep.slowest_decay_per_s:.4g} 1/s)"
-        print(f"\n  Monte Carlo: pilot {rep.pilot}, {rep.n_replicas} replicas, disturbance {rep.disturbance}, "
-              f"seed {args.seed}, {rep.chunks} parallel chunk(s)")
-        if rep.prediction is not None:
-            print(f"  continuous: {rep.prediction.model}")
-        print(f"  run-in {rep.run_in_s:g} s{decay}, window {rep.window_s:g} s, wall {rep.wall_s:.1f} s")
-        print(f"  {'score':<14} {'continuous':>10} {'discrete':>10} {'Monte Carlo':>10} {'95% CI':>21} "
-              f"{'MC/cont':>8} {'MC/disc':>8}  agrees (<= {100 * args.tolerance:g}% or in CI, or via discrete)")
-        for c in rep.checks:
-            cont = "" if c.continuous is None else f"{c.continuous:.4g}"
-            disc = "" if c.discrete is None else f"{c.discrete:.4g}"
-            agree = c.verdict(args.tolerance)
-            verdict = "" if agree is None else ("yes" if agree else "NO")
-            if agree is False:
-                disagree.append(f"{rep.pilot} {c.name}")
-            print(f"  {c.name:<14} {cont:>10} {disc:>10} {c.mc:>10.4g} {f'[{c.mc_low:.4g}, {c.mc_high:.4g}]':>21} "
-                  f"{_pct(c.difference(c.continuous)):>8} {_pct(c.difference(c.discrete)):>8}  {verdict}")
-    if len(reports) > 1:
+        where = f" at point {o.point.index}" if o.point.values else ""
+        disagree += [f"{o.pilot}{where} {name}" for name in _print_report(o.report, c.seed, args.tolerance)]
+    reports = [o.report for o in outcomes if o.report is not None]
+    if not c.sweeps and len(reports) > 1:
         print("\n  side by side, Monte Carlo [95% CI]:")
         print(f"  {'score':<14} " + " ".join(f"{r.pilot:>28}" for r in reports))
-        for i, c in enumerate(reports[0].checks):
+        for i, check in enumerate(reports[0].checks):
             cells = [f"{r.checks[i].mc:.4g} [{r.checks[i].mc_low:.4g}, {r.checks[i].mc_high:.4g}]" for r in reports]
-            print(f"  {c.name:<14} " + " ".join(f"{x:>28}" for x in cells))
-    if disagree or diverged:
-        print(f"\n  disagrees with its prediction: {', '.join(disagree + [f'{p} (did not finish)' for p in diverged])}")
+            print(f"  {check.name:<14} " + " ".join(f"{x:>28}" for x in cells))
+    if table is not None:
+        points_path = table.path.with_name(f"{table.path.stem}.points.csv")
+        write_points(points_path, c.keys, outcomes, args.tolerance)
+        written = [table.path, points_path, table.definition_path]
+        parquet = table.finish(c.pilots)
+        written += [parquet] if parquet else []
+        print(f"\n  written: {', '.join(map(str, written))}" + ("" if parquet else " (no Parquet: pyarrow is not installed)"))
+    if disagree or unfinished:
+        print(f"\n  disagrees with its prediction: {', '.join(disagree + [f'{p} (did not finish)' for p in unfinished])}")
         return EXIT_DISAGREES
     return 0

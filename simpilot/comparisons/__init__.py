@@ -23,7 +23,7 @@ def _f14_sensitivity(out: Path, task_path: Path | None = None, progress: bool = 
 def _hess(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
     from .hess import run_all, write_outputs
 
-    return write_outputs(run_all(task_path or resolve(TASKS / "hess_table1.toml"), progress=progress), out)
+    return write_outputs(run_all(task_path or resolve(TASKS / "hess_table1.toml")), out)
 
 
 def _f14_study(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:

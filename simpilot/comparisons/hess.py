@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy import signal
-from tqdm import tqdm
 
+from .. import executors
 from ..analysis import describing_function, gap_spectrum, interpolate_df
 from ..blocks import Stream
 from ..disturbances import ShapingFilter, SinesDesign, SumOfSines, design_sines
@@ -167,9 +167,20 @@ def run_case(case: HessCase, exp: dict, seed: int) -> CaseResult:
                       rem, float(np.sqrt(sigma2)), e.std(axis=1), pilot.time_in_1 / result.n_ticks, B, running, "")
 
 
-def run_all(path: Path, seed: int = 0, progress: bool = True) -> list[CaseResult]:
+def _case_job(exp: dict, args: tuple, _report) -> CaseResult:
+    case, seed = args
+    return run_case(case, exp, seed)
+
+
+def run_cases(cases: list[HessCase], exp: dict, seed: int = 0) -> list[CaseResult]:
+    """Every case (case i with seed + i), as one batch on the current executor."""
+    jobs = [executors.Job(_case_job, exp, (c, seed + i), 1.0, f"case {c.name}") for i, c in enumerate(cases)]
+    return executors.current().run(jobs, "Hess cases", unit="cases")
+
+
+def run_all(path: Path, seed: int = 0) -> list[CaseResult]:
     cases, exp = read_cases(path)
-    return [run_case(c, exp, seed + i) for i, c in enumerate(tqdm(cases, desc="Hess cases", disable=not progress))]
+    return run_cases(cases, exp, seed)
 
 
 def _ci(values: np.ndarray) -> tuple[float, float]:

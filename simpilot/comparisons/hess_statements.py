@@ -17,14 +17,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from ..analysis import loop_margins
 from ..data import resolve
 from ..pilots.structural.model import HessCase, StructuralModel, critical_gains
 from ..pilots.structural.reading import read_cases
 from ..statistics import mean_ci
-from .hess import CaseResult, run_case
+from .hess import CaseResult, run_cases
 
 #: Pew's remnant exponent, Phi_nn_e / sigma_ed^2 = 0.04 w^-0.8 (seed 003, Discussion, Y_c = K/s)
 PEW_EXPONENT = -0.8
@@ -515,13 +514,13 @@ def _regression_statements(results: list[CaseResult]) -> list[Statement]:
 
 
 # --- the table -----------------------------------------------------------------------------------------
-def evaluate(task_path: Path, progress: bool = False, runs_per_case: int | None = None, seed: int = 0) -> list[Statement]:
+def evaluate(task_path: Path, runs_per_case: int | None = None, seed: int = 0) -> list[Statement]:
     """Every statement, from the Table 1 file `task_path` (its [experiment] flies the real switch;
     `runs_per_case` overrides its run count)."""
     cases, exp = read_cases(task_path)
     if runs_per_case is not None:
         exp = dict(exp, runs_per_case=int(runs_per_case))
-    results = [run_case(c, exp, seed + i) for i, c in enumerate(tqdm(cases, desc="Hess cases", disable=not progress))]
+    results = run_cases(cases, exp, seed)
     by = {r.case.name: r for r in results}
     out = _remnant_statements(by)
     if "K/s^2" in by:
@@ -559,4 +558,4 @@ def write_outputs(statements: list[Statement], out: Path) -> list[Path]:
 
 def report(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
     """``simpilot compare hess-statements``."""
-    return write_outputs(evaluate(task_path or resolve(Path("tasks") / "hess_table1.toml"), progress=progress), out)
+    return write_outputs(evaluate(task_path or resolve(Path("tasks") / "hess_table1.toml")), out)

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import executors
 from ..blocks import Stream
 from ..errors import SimulationError
 from ..loop import Loop
@@ -136,6 +137,10 @@ def case_rows(task_path: Path, label: str, pilot_name: str, overrides: dict, n: 
     return rows
 
 
+def _case_job(task_path: Path, args: tuple, _report) -> list[Row]:
+    return case_rows(task_path, *args)
+
+
 def _rms(per_replica: np.ndarray | None) -> float | None:
     """The RMS across replicas of per-replica RMS scores (sqrt of the mean mean square)."""
     return None if per_replica is None else float(np.sqrt(np.mean(per_replica ** 2)))
@@ -150,11 +155,9 @@ def report(out: Path, task_path: Path | None = None, progress: bool = True, n: i
 
     path = task_path or resolve(Path("tasks") / "a4_windup_turn.toml")
     t0 = time.perf_counter()
-    rows = []
-    for label, pilot, overrides in CASES:
-        if progress:
-            print(f"  {label} ...", flush=True)
-        rows += case_rows(path, label, pilot, overrides, n, seed)
+    jobs = [executors.Job(_case_job, path, (label, pilot, overrides, n, seed), 1.0, label)
+            for label, pilot, overrides in CASES]
+    rows = [row for case in executors.current().run(jobs, "nonlinear gap cases", unit="cases") for row in case]
     out.mkdir(parents=True, exist_ok=True)
     md, table = out / "nonlinear_gap.md", out / "nonlinear_gap.csv"
     lines = [f"# The nonlinear pursuit against its linearisation ({path.name}, {n} replicas, seed {seed}, "

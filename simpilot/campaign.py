@@ -1,0 +1,213 @@
+"""A Monte Carlo campaign: every point of the product of swept task or pilot parameters (dotted keys of the task
+file), each pilot designed there and its replicas checked against its own prediction, as one batch.
+
+The points' pilots are designed as one batch of jobs, then every point's chunks run as one batch on the current
+executor (`executors`), so a cluster is kept busy across points. Every point flies the same seed (common random
+numbers: the differences between points are not blurred by different noise), chunked as `runner.chunk_jobs`
+chunks it, so a point's numbers are those of ``simpilot montecarlo`` with the point's values as overrides.
+Chunks go to the campaign's `ResultsTable` as they finish; a campaign resumed from its table runs only the
+chunks the table does not hold, and gives the same numbers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import re
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from threadpoolctl import threadpool_limits
+
+from . import __version__, executors
+from .errors import ConfigError, SimpilotError
+from .montecarlo import MonteCarloReport, Plan, check_replicas, plan, report
+from .results_table import ResultsTable
+from .runner import check_local_memory, chunk_jobs, chunk_sizes, concatenate
+from .task import Task, load_task
+
+_KEY = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)+")
+
+
+@dataclass(frozen=True)
+class Sweep:
+    key: str  # a dotted key of the task file: ``pilots.ocm.delay_s``
+    values: tuple
+
+
+def parse_value(text: str) -> Any:
+    """A swept value as TOML reads it (``-20``, ``0.2``, ``true``, ``"name"``); a bare word is a string."""
+    text = text.strip()
+    if not text:
+        raise ConfigError("an empty value")
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_sweep(text: str) -> Sweep:
+    """``KEY=V1,V2,...``."""
+    key, sep, rest = text.partition("=")
+    key = key.strip()
+    if not sep or not _KEY.fullmatch(key):
+        raise ConfigError(f"--sweep takes KEY=V1,V2,... with KEY a dotted key of the task file "
+                          f"(e.g. pilots.ocm.delay_s=0.2,0.3), got {text!r}")
+    try:
+        values = tuple(parse_value(v) for v in rest.split(","))
+    except ConfigError as exc:
+        raise ConfigError(f"--sweep {text!r}: {exc}") from None
+    if len(set(map(repr, values))) < len(values):
+        raise ConfigError(f"--sweep {key}: a value is repeated")
+    return Sweep(key, values)
+
+
+@dataclass(frozen=True)
+class Point:
+    index: int
+    values: tuple[tuple[str, Any], ...]  # (key, value) per sweep
+
+    @property
+    def label(self) -> str:
+        return ", ".join(f"{k} = {v!r}" for k, v in self.values) or "the task as it is"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One pilot at one point: its report, or why its replicas did not finish."""
+
+    point: Point
+    pilot: str
+    report: MonteCarloReport | None
+    error: str = ""
+
+
+@dataclass(frozen=True)
+class Campaign:
+    task_path: Path
+    pilots: tuple[str, ...]
+    sweeps: tuple[Sweep, ...] = ()
+    n_replicas: int = 200
+    seed: int = 0
+    chunks: int = 2
+    disturbance: str | None = "filtered_noise"
+    variant: str | None = None
+    run_in_s: float | None = None
+    window_s: float | None = None
+
+    def __post_init__(self) -> None:
+        check_replicas(self.n_replicas)
+        keys = [s.key for s in self.sweeps]
+        repeated = sorted({k for k in keys if keys.count(k) > 1})
+        if repeated:
+            raise ConfigError(f"--sweep {', '.join(repeated)} is given more than once")
+        for key in keys:
+            parts = key.split(".")
+            if parts[0] == "pilots" and len(parts) > 2 and parts[1] not in self.pilots:
+                raise ConfigError(f"--sweep {key}: changes the {parts[1]} pilot, which this campaign does not fly "
+                                  f"({', '.join(self.pilots)})")
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(s.key for s in self.sweeps)
+
+    def points(self) -> list[Point]:
+        """The product of the sweeps, the last varying fastest."""
+        combos = itertools.product(*(s.values for s in self.sweeps))
+        return [Point(i, tuple(zip(self.keys, combo))) for i, combo in enumerate(combos)]
+
+    def load(self, point: Point) -> Task:
+        try:
+            return load_task(self.task_path, self.disturbance, self.variant, overrides=dict(point.values))
+        except SimpilotError as exc:
+            raise type(exc)(f"point {point.label}: {exc}" if point.values else str(exc)) from None
+
+    def definition(self, base: Task) -> dict:
+        """What fixes the campaign's numbers (its table's ``.json``): a table is resumed by the same one only."""
+        files = {"task": base.text, "vehicle": base.vehicle_path.read_text(encoding="utf-8"),
+                 "disturbance_filter": base.disturbance.filter_path.read_text(encoding="utf-8")}
+        return {"simpilot": __version__, "task_path": str(self.task_path), "variant": self.variant,
+                "disturbance": base.disturbance.kind, "pilots": list(self.pilots),
+                "sweeps": [[s.key, list(s.values)] for s in self.sweeps], "replicas": self.n_replicas,
+                "seed": self.seed, "chunks": self.chunks, "run_in_s": self.run_in_s, "window_s": self.window_s,
+                "sha256": {k: hashlib.sha256(v.encode()).hexdigest() for k, v in files.items()}}
+
+
+def _design(task: Task, args: tuple, _report) -> Plan:
+    """A job: one pilot designed at one point (one BLAS thread, as on every worker: the same numbers anywhere)."""
+    pilot_name, run_in_s, window_s = args
+    with threadpool_limits(1, user_api="blas"):
+        return plan(task, pilot_name, run_in_s, window_s)
+
+
+@dataclass
+class Prepared:
+    """A campaign's points loaded and their pilots designed: the plans in (point, pilot) order."""
+
+    campaign: Campaign
+    points: list[Point]
+    tasks: list[Task]
+    plans: list[Plan]
+
+    @property
+    def pairs(self) -> list[tuple[Point, str]]:
+        return [(pt, name) for pt in self.points for name in self.campaign.pilots]
+
+    @property
+    def scores(self) -> tuple[str, ...]:
+        """Every plan's scored signals, in order of first appearance."""
+        return tuple(dict.fromkeys(s for p in self.plans for s in p.task.scores))
+
+
+def prepare(c: Campaign) -> Prepared:
+    """Load every point (a bad key or value is refused before anything runs) and design every pilot there, on the
+    current executor."""
+    points = c.points()
+    tasks = [c.load(pt) for pt in points]
+    for name in c.pilots:
+        tasks[0].check_pilot(name)
+    jobs = [executors.Job(_design, tasks[pt.index], (name, c.run_in_s, c.window_s), 1.0,
+                          f"{name} pilot at point {pt.label}" if pt.values else f"{name} pilot")
+            for pt in points for name in c.pilots]
+    plans = executors.current().run(jobs, f"designing {len(jobs)} pilot(s)", unit="pilots")
+    return Prepared(c, points, tasks, plans)
+
+
+def run_campaign(prep: Prepared, table: ResultsTable | None = None) -> list[Outcome]:
+    """Every plan's chunks (those `table` does not hold yet) as one batch; each finished chunk into `table`."""
+    c, executor = prep.campaign, executors.current()
+    sizes = chunk_sizes(c.n_replicas, c.chunks)
+    done = {} if table is None else table.done
+    jobs, where = [], []
+    for (pt, name), p in zip(prep.pairs, prep.plans):
+        check_local_memory(executor, p.task, p.pilot, sizes)
+        for chunk, job in enumerate(chunk_jobs(p.task, p.pilot, c.n_replicas, c.seed, p.duration_s, c.chunks)):
+            if (pt.index, name, chunk) not in done:
+                jobs.append(job)
+                where.append((pt, name, p, chunk))
+
+    def keep(i: int, value) -> None:
+        if table is not None and not isinstance(value, SimpilotError):
+            pt, name, p, chunk = where[i]
+            fixed = {"task": c.task_path.stem, "variant": c.variant, "disturbance": p.task.disturbance.kind, "pilot": name,
+                     "point": pt.index}
+            trailing = {"seed": c.seed, "chunks": len(sizes), "run_in_s": p.task.run_in_s, "window_s": p.window_s}
+            table.append(fixed, dict(pt.values), chunk, sum(sizes[:chunk]), trailing, value)
+            done[(pt.index, name, chunk)] = value
+
+    t0 = time.perf_counter()
+    results = executor.run(jobs, f"campaign, {len(prep.plans)} pilot-point(s)", on_result=keep, keep_going=True)
+    wall = time.perf_counter() - t0
+    ran = {(pt.index, name, chunk): value for (pt, name, _, chunk), value in zip(where, results)}
+    outcomes = []
+    for (pt, name), p in zip(prep.pairs, prep.plans):
+        parts = [ran.get((pt.index, name, k), done.get((pt.index, name, k))) for k in range(len(sizes))]
+        errors = [v for v in parts if isinstance(v, SimpilotError)]
+        if errors:
+            outcomes.append(Outcome(pt, name, None, str(errors[0])))
+        else:
+            outcomes.append(Outcome(pt, name, report(p, concatenate(parts), wall, len(sizes))))
+    return outcomes
