@@ -54,14 +54,14 @@ def parse_sweep(text: str) -> Sweep:
     key, sep, rest = text.partition("=")
     key = key.strip()
     if not sep or not _KEY.fullmatch(key):
-        raise ConfigError(f"--sweep takes KEY=V1,V2,... with KEY a dotted key of the task file "
+        raise ConfigError(f"a sweep is KEY=V1,V2,... with KEY a dotted key of the task file "
                           f"(e.g. pilots.ocm.delay_s=0.2,0.3), got {text!r}")
     try:
         values = tuple(parse_value(v) for v in rest.split(","))
     except ConfigError as exc:
-        raise ConfigError(f"--sweep {text!r}: {exc}") from None
+        raise ConfigError(f"sweep {text!r}: {exc}") from None
     if len(set(map(repr, values))) < len(values):
-        raise ConfigError(f"--sweep {key}: a value is repeated")
+        raise ConfigError(f"sweep {key}: a value is repeated")
     return Sweep(key, values)
 
 
@@ -103,11 +103,11 @@ class Campaign:
         keys = [s.key for s in self.sweeps]
         repeated = sorted({k for k in keys if keys.count(k) > 1})
         if repeated:
-            raise ConfigError(f"--sweep {', '.join(repeated)} is given more than once")
+            raise ConfigError(f"sweep {', '.join(repeated)} is given more than once")
         for key in keys:
             parts = key.split(".")
             if parts[0] == "pilots" and len(parts) > 2 and parts[1] not in self.pilots:
-                raise ConfigError(f"--sweep {key}: changes the {parts[1]} pilot, which this campaign does not fly "
+                raise ConfigError(f"sweep {key}: changes the {parts[1]} pilot, which this campaign does not fly "
                                   f"({', '.join(self.pilots)})")
 
     @property
@@ -145,7 +145,7 @@ def _design(task: Task, args: tuple, _report) -> Plan:
 
 @dataclass
 class Prepared:
-    """A campaign's points loaded and their pilots designed: the plans in (point, pilot) order."""
+    """A campaign's points loaded and (`prepare`) their pilots designed: the plans in (point, pilot) order."""
 
     campaign: Campaign
     points: list[Point]
@@ -158,22 +158,28 @@ class Prepared:
 
     @property
     def scores(self) -> tuple[str, ...]:
-        """Every plan's scored signals, in order of first appearance."""
-        return tuple(dict.fromkeys(s for p in self.plans for s in p.task.scores))
+        """Every point's scored signals, in order of first appearance."""
+        return tuple(dict.fromkeys(s for t in self.tasks for s in t.scores))
 
 
-def prepare(c: Campaign) -> Prepared:
-    """Load every point (a bad key or value is refused before anything runs) and design every pilot there, on the
-    current executor."""
+def load_points(c: Campaign) -> Prepared:
+    """Every point loaded (a bad key or value is refused before anything runs), no pilot designed yet."""
     points = c.points()
     tasks = [c.load(pt) for pt in points]
     for name in c.pilots:
         tasks[0].check_pilot(name)
-    jobs = [executors.Job(_design, tasks[pt.index], (name, c.run_in_s, c.window_s), 1.0,
+    return Prepared(c, points, tasks, [])
+
+
+def prepare(c: Campaign, loaded: Prepared | None = None) -> Prepared:
+    """The points (`loaded`, else loaded now) with every pilot designed there, as one batch on the current
+    executor."""
+    prep = loaded or load_points(c)
+    jobs = [executors.Job(_design, prep.tasks[pt.index], (name, c.run_in_s, c.window_s), 1.0,
                           f"{name} pilot at point {pt.label}" if pt.values else f"{name} pilot")
-            for pt in points for name in c.pilots]
-    plans = executors.current().run(jobs, f"designing {len(jobs)} pilot(s)", unit="pilots")
-    return Prepared(c, points, tasks, plans)
+            for pt in prep.points for name in c.pilots]
+    prep.plans = executors.current().run(jobs, f"designing {len(jobs)} pilot(s)", unit="pilots")
+    return prep
 
 
 def run_campaign(prep: Prepared, table: ResultsTable | None = None) -> list[Outcome]:

@@ -19,8 +19,9 @@ from . import __version__
 from .commands import compare, fit, fly, info, montecarlo, predict, recover, replay, run
 from .comparisons import COMPARISONS
 from .disturbances import KINDS as DISTURBANCE_KINDS
-from .errors import Interrupted, SimpilotError
-from .executors import ENV_SCHEDULER
+from .campaign import parse_sweep
+from .errors import ConfigError, Interrupted, SimpilotError
+from .executors import ENV_SCHEDULER, parse_cluster
 from .cockpit.stick import INPUTS
 from .pilots import PILOTS
 
@@ -93,9 +94,19 @@ SEED = integer(0, 2**128 - 1)
 COUNT = integer(1)
 
 
+def checked(parse):
+    """An argparse type from a parser raising ConfigError."""
+    def parse_option(text: str):
+        try:
+            return parse(text)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return parse_option
+
+
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
     """Where a command's batches run (default: this machine's processes)."""
-    parser.add_argument("--cluster", default=None, metavar="local:N",
+    parser.add_argument("--cluster", type=checked(lambda t: parse_cluster(t) and t), default=None, metavar="local:N",
                         help="run on a Dask LocalCluster of N worker processes started here")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help=f"run on the Dask cluster of this scheduler (default: ${ENV_SCHEDULER} if set)")
@@ -184,7 +195,7 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--chunks", type=integer(1, 100000), default=2,
                     help="seeded sub-batches per point, run in parallel (default 2; results depend on it and the seed "
                          "only, not on where they run)")
-    mc.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
+    mc.add_argument("--sweep", type=checked(parse_sweep), action="append", default=[], metavar="KEY=V1,V2,...",
                     help="a campaign: every combination of the values of the dotted task-file keys swept (e.g. "
                          "pilots.ocm.delay_s=0.2,0.3); repeat for a grid")
     mc.add_argument("--table", type=file_path, default=None, metavar="NAME.csv",

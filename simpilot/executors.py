@@ -382,7 +382,7 @@ def parse_cluster(text: str) -> int:
     """``local:N`` -> N (workers of a LocalCluster on this machine)."""
     kind, _, count = text.partition(":")
     if kind != "local" or not count.isdigit() or int(count) < 1:
-        raise ConfigError(f"--cluster takes local:N (N >= 1 workers), got {text!r}")
+        raise ConfigError(f"a cluster is local:N (a LocalCluster of N >= 1 workers), got {text!r}")
     return int(count)
 
 

@@ -80,6 +80,8 @@ class ResultsTable:
         """The table at `path` with its complete chunks (`sizes`: replicas per chunk) in `done`, rewritten with
         those alone; refused when its definition is not `definition`."""
         table = cls(path, definition, tuple(keys), tuple(scores))
+        if not path.is_file():
+            raise ConfigError(f"{path}: no campaign table to resume")
         try:
             stored = json.loads(table.definition_path.read_text(encoding="utf-8"))
         except FileNotFoundError:

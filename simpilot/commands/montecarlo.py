@@ -8,9 +8,9 @@ import csv
 from pathlib import Path
 
 from .. import executors
-from ..campaign import Campaign, Outcome, Prepared, parse_sweep, prepare, run_campaign
+from ..campaign import Campaign, Outcome, Prepared, load_points, prepare, run_campaign
 from ..data import resolve
-from ..errors import SimulationError
+from ..errors import SimpilotError, SimulationError
 from ..montecarlo import MonteCarloReport
 from ..results_table import ResultsTable, cell, free_path
 from ..runner import chunk_sizes
@@ -27,14 +27,12 @@ def _pct(x: float | None) -> str:
 
 
 def _campaign(args: argparse.Namespace) -> Campaign:
-    return Campaign(resolve(args.task), tuple(args.pilot or ["ocm"]), tuple(parse_sweep(s) for s in args.sweep),
+    return Campaign(resolve(args.task), tuple(args.pilot or ["ocm"]), tuple(args.sweep),
                     args.replicas, args.seed, args.chunks, args.disturbance, args.variant, args.run_in, args.window)
 
 
-def _table(args: argparse.Namespace, c: Campaign, prep: Prepared, definition: dict) -> ResultsTable | None:
-    """The campaign's table: resumed, named, or (a sweep) the next free name in logs/campaigns/."""
-    if args.resume:
-        return ResultsTable.resume(args.resume, definition, c.keys, prep.scores, chunk_sizes(c.n_replicas, c.chunks))
+def _new_table(args: argparse.Namespace, c: Campaign, prep: Prepared, definition: dict) -> ResultsTable | None:
+    """A campaign's new table: named, or (a sweep) the next free name in logs/campaigns/."""
     if args.table is None and not c.sweeps:
         return None
     path = args.table or CAMPAIGNS / f"{c.task_path.stem}-{'-'.join(c.pilots)}-seed{c.seed}.csv"
@@ -93,8 +91,12 @@ def main(args: argparse.Namespace) -> int:
     with executors.opened(args.cluster, args.scheduler) as executor:
         print(f"  {len(points)} point(s) x {len(c.pilots)} pilot(s) x {len(chunk_sizes(c.n_replicas, c.chunks))} "
               f"chunk(s) on {executor.description}")
-        prep = prepare(c)
-        table = _table(args, c, prep, c.definition(base))
+        loaded = load_points(c)
+        definition = c.definition(base)
+        table = None if args.resume is None else ResultsTable.resume(  # checked before any pilot is designed
+            args.resume, definition, c.keys, loaded.scores, chunk_sizes(c.n_replicas, c.chunks))
+        prep = prepare(c, loaded)
+        table = table or _new_table(args, c, prep, definition)
         if table is not None:
             print(f"  table: {table.path}" + (f" ({len(table.done)} chunk(s) already in it)" if table.done else ""))
         n_jobs = len(prep.plans) * len(chunk_sizes(c.n_replicas, c.chunks)) - (0 if table is None else len(table.done))
@@ -102,9 +104,10 @@ def main(args: argparse.Namespace) -> int:
             print(f"  note: {n_jobs} chunk(s) to run on {executor.workers} workers; --chunks sets how many per point")
         try:
             outcomes = run_campaign(prep, table)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SimpilotError) as exc:
             if table is not None:
-                print(f"  interrupted: {len(table.done)} chunk(s) are kept in {table.path}; the same command with "
+                print(f"  {'interrupted' if isinstance(exc, KeyboardInterrupt) else 'stopped by an error'}: "
+                      f"{len(table.done)} chunk(s) are kept in {table.path}; the same command with "
                       f"--resume {table.path} runs the rest")
             raise
         finally:
