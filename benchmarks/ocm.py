@@ -33,7 +33,7 @@ def main() -> None:
           f"({sol.iterations} fixed-point iterations)   target < 0.5 s")
 
     t0 = time.perf_counter()
-    run_sweeps(task, progress=False)
+    run_sweeps(task)
     print(f"sensitivity sweep ({len(cases(task))} solves + optimal attention): {time.perf_counter() - t0:.1f} s"
           "   target < 30 s")
 

@@ -20,8 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from threadpoolctl import threadpool_limits
-
 from . import __version__, executors
 from .errors import ConfigError, SimpilotError
 from .montecarlo import MonteCarloReport, Plan, check_replicas, plan, report
@@ -137,10 +135,9 @@ class Campaign:
 
 
 def _design(task: Task, args: tuple, _report) -> Plan:
-    """A job: one pilot designed at one point (one BLAS thread, as on every worker: the same numbers anywhere)."""
+    """A job: one pilot designed at one point."""
     pilot_name, run_in_s, window_s = args
-    with threadpool_limits(1, user_api="blas"):
-        return plan(task, pilot_name, run_in_s, window_s)
+    return plan(task, pilot_name, run_in_s, window_s)
 
 
 @dataclass

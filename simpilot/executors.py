@@ -19,6 +19,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import contextvars
+import functools
 import multiprocessing
 import os
 import signal
@@ -29,7 +30,9 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, Sequence
 
-from . import __version__, progress
+from threadpoolctl import threadpool_limits
+
+from . import progress
 from . import loop as loop_module
 from .errors import ConfigError, Interrupted, SimpilotError, SimulationError
 
@@ -139,13 +142,20 @@ def _settle(job: Job, exc: BaseException, keep_going: bool) -> SimpilotError:
 _SLOTS = None  # a worker's view of the shared progress array
 
 
+def _as_worker() -> None:
+    """This process runs a batch's jobs: one BLAS thread (each worker has its core; the same numbers anywhere), no
+    progress lines of its own."""
+    threadpool_limits(1, user_api="blas")
+    progress.SILENT = True
+
+
 def _init_worker(slots) -> None:
     """A pool process: Ctrl-C is its parent's to handle (it stops the workers), SIGTERM kills it."""
     global _SLOTS
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     loop_module.HANDLE_SIGNALS = False
-    progress.SILENT = True
+    _as_worker()
     _SLOTS = slots
 
 
@@ -163,7 +173,7 @@ class Embedded(Executor):
 
     def __init__(self, processes: int | None = None):
         self.processes = processes or os.cpu_count() or 1
-        self.description = f"embedded, {self.processes} processes"
+        self.description = f"embedded, {self.processes} process{'es' if self.processes > 1 else ''}"
 
     @property
     def workers(self) -> int:
@@ -178,7 +188,8 @@ class Embedded(Executor):
                 shown.report(0, done)
                 shown.show()
             try:
-                value = jobs[0].fn(jobs[0].shared, jobs[0].args, report)
+                with threadpool_limits(1, user_api="blas"):
+                    value = jobs[0].fn(jobs[0].shared, jobs[0].args, report)
             except SimpilotError as exc:
                 value = _settle(jobs[0], exc, keep_going)
             finish(0, value)
@@ -249,14 +260,25 @@ def _identity(value):
     return value
 
 
-def _on_dask(fn, shared, args, index: int, topic: str, version: str):
-    """A job on a Dask worker: the same simpilot as the client's, progress as worker events (every `POLL_S`)."""
-    if __version__ != version:
-        raise ConfigError(f"a Dask worker has simpilot {__version__}, the client {version}: install the same "
-                          "version on every worker")
+@functools.cache
+def package_versions() -> dict[str, str]:
+    """simpilot's and the numerical packages' versions (the Python version aside)."""
+    from .runner import versions
+
+    return {k: v for k, v in versions().items() if k != "python"}
+
+
+def _on_dask(fn, shared, args, index: int, topic: str, versions: dict[str, str]):
+    """A job on a Dask worker: simpilot and the packages its numbers depend on as the client has them, progress as
+    worker events (every `POLL_S`)."""
+    here = package_versions()
+    differ = sorted(k for k in versions if versions[k] != here.get(k))
+    if differ:
+        raise ConfigError("a Dask worker has other versions than the client: " + ", ".join(
+            f"{k} {here.get(k)} (client {versions[k]})" for k in differ) + "; install the same on every worker")
     from distributed import get_worker
 
-    progress.SILENT = True
+    _as_worker()
     worker, last = get_worker(), [0.0]
 
     def report(done: float) -> None:
@@ -281,13 +303,15 @@ class DaskExecutor(Executor):
         import logging
 
         cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+                                           host="127.0.0.1", dashboard_address="127.0.0.1:0",  # any free port
+                                           silence_logs=logging.ERROR)
         try:
             client = distributed.Client(cluster)
         except BaseException:
             cluster.close()
             raise
-        return cls(client, f"Dask LocalCluster, {n_workers} workers at {cluster.scheduler_address}", cluster)
+        return cls(client, f"Dask LocalCluster, {n_workers} worker{'s' if n_workers > 1 else ''} at "
+                           f"{cluster.scheduler_address}", cluster)
 
     @classmethod
     def remote(cls, address: str) -> "DaskExecutor":
@@ -316,7 +340,7 @@ class DaskExecutor(Executor):
                 if id(job.shared) not in shared:
                     shared[id(job.shared)] = client.submit(_identity, job.shared, key=f"simpilot-shared-{token}-{i}",
                                                            pure=False)
-                fut = client.submit(_on_dask, job.fn, shared[id(job.shared)], job.args, i, topic, __version__,
+                fut = client.submit(_on_dask, job.fn, shared[id(job.shared)], job.args, i, topic, package_versions(),
                                     key=f"simpilot-job-{token}-{i}", pure=False)
                 futures[fut] = i
             pending = set(futures)

@@ -16,6 +16,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import progress
 from .blocks import Pilot
@@ -99,7 +100,8 @@ def plan(task: Task, pilot_name: str, run_in_s: float | None = None, window_s: f
         raise SimulationError(f"the Monte Carlo window must be > 0 s, got {window_s:g}")
     if run_in_s is not None and not run_in_s >= 0:
         raise SimulationError(f"the Monte Carlo run-in must be >= 0 s, got {run_in_s:g}")
-    with progress.stage(f"designing the {pilot_name} pilot and its prediction"):
+    # one BLAS thread, as in every batch job: the same design wherever it is made
+    with progress.stage(f"designing the {pilot_name} pilot and its prediction"), threadpool_limits(1, user_api="blas"):
         pilot = task.make_pilot(pilot_name)
         pred = pilot.predict(task.plant)
     decay = None if pred is None else pred.slowest_decay_per_s

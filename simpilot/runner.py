@@ -8,6 +8,7 @@ any error removes the unfinished log; a killed run leaves a recoverable ``.parti
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import platform
 import time
@@ -20,14 +21,14 @@ import numpy as np
 
 from . import __version__, executors, noise
 from .blocks import Pilot, Sink
-from .errors import Interrupted
+from .errors import ConfigError, Interrupted
 from .loop import Loop, RunResult, Timing, stopping_on_signals
 from .resources import MEASURED_FROM_REPLICAS, LogPlan, check_memory
 from .sinks.mcap_log import TIMING_TOPIC, McapLog, Series
 from .sinks.scores import ScoreAccumulator
 from .task import Task
 
-_PACKAGES = ("numpy", "scipy", "mcap", "mcap-protobuf-support", "protobuf", "foxglove-schemas-protobuf")
+_PACKAGES = ("numpy", "scipy", "jsbsim", "mcap", "mcap-protobuf-support", "protobuf", "foxglove-schemas-protobuf")
 #: how the run's generator is split among the blocks
 RNG = "numpy.random.default_rng(seed).spawn(3) -> (disturbance, pilot, vehicle)"
 
@@ -164,7 +165,8 @@ def _chunk(shared: tuple[Task, Pilot], args: tuple, report: Callable[[float], No
     """A job of `chunk_jobs`: one unlogged chunk's per-replica scores (its memory checked where it runs), its
     replica-seconds to `report`."""
     task, pilot = shared
-    n_replicas, seed, duration_s, inline = args
+    n_replicas, seed, duration_s, inline, vehicle_sha256 = args
+    check_vehicle_file(task, vehicle_sha256)
 
     def ticks(k: int, _lateness) -> None:
         report(k * task.dt_s * n_replicas)
@@ -174,6 +176,22 @@ def _chunk(shared: tuple[Task, Pilot], args: tuple, report: Callable[[float], No
     if out.stopped_by is not None:  # the batch ends as interrupted
         raise Interrupted(out.stopped_by)
     return out.scores
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def check_vehicle_file(task: Task, sha256: str) -> None:
+    """The vehicle file a chunk builds its vehicle from (on its worker) is the one its batch began with."""
+    try:
+        same = file_sha256(task.vehicle_path) == sha256
+    except OSError as exc:
+        raise ConfigError(f"{task.vehicle_path}: cannot be read where the chunk runs ({exc.strerror or exc}): the "
+                          "workers need the task's files at the same paths") from None
+    if not same:
+        raise ConfigError(f"{task.vehicle_path} is not the file the batch began with (changed since, or another copy "
+                          "where the chunk runs)")
 
 
 def chunk_sizes(n_replicas: int, chunks: int) -> list[int]:
@@ -188,8 +206,8 @@ def chunk_jobs(task: Task, pilot: Pilot, n_replicas: int, seed: int, duration_s:
     single chunk by the plain seed. Results depend on (seed, chunks) only, wherever the chunks run."""
     sizes = chunk_sizes(n_replicas, chunks)
     seeds = [seed] if len(sizes) == 1 else np.random.SeedSequence(seed).spawn(len(sizes))
-    shared = (task, pilot)
-    return [executors.Job(_chunk, shared, (n, s, duration_s, len(sizes) > 1), n * duration_s, label)
+    shared, sha256 = (task, pilot), file_sha256(task.vehicle_path)
+    return [executors.Job(_chunk, shared, (n, s, duration_s, len(sizes) > 1, sha256), n * duration_s, label)
             for n, s in zip(sizes, seeds)]
 
 

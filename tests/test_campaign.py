@@ -20,7 +20,7 @@ from simpilot import cli, executors
 from simpilot.campaign import Campaign, parse_sweep, prepare, run_campaign
 from simpilot.errors import ConfigError, SimulationError
 from simpilot.results_table import ResultsTable
-from simpilot.runner import run_scores
+from simpilot.runner import chunk_jobs, run_scores
 from simpilot.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -201,3 +201,21 @@ def test_an_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch
         rows = list(csv.DictReader(f))
     assert parquet["rms_error_deg"] == [float(r["rms_error_deg"]) for r in rows] and len(rows) == 16
     assert parquet["pilots.ocm.observation_noise_ratio_db"] == [-20] * 8 + [-14] * 8
+
+
+def test_a_chunk_refuses_a_vehicle_file_changed_since_its_batch_began(tmp_path):
+    for name in ("lab_ks_tracking.toml", "lab_ks_filter.toml"):
+        (tmp_path / name).write_text((ROOT / "tasks" / name).read_text())
+    (tmp_path / "ks_element.toml").write_text((ROOT / "aircraft" / "ks_element.toml").read_text())
+    task_file = tmp_path / "lab_ks_tracking.toml"
+    task_file.write_text(task_file.read_text().replace("../aircraft/ks_element.toml", "ks_element.toml"))
+    task = load_task(task_file, "filtered_noise")
+    jobs = chunk_jobs(task, task.make_pilot("crossover"), 2, 0, 1.0, 1)
+    (tmp_path / "ks_element.toml").write_text((tmp_path / "ks_element.toml").read_text() + "\n# edited\n")
+    with pytest.raises(ConfigError, match="ks_element.toml is not the file the batch began with"):
+        executors.Embedded(1).run(jobs, "chunk")
+
+
+def test_a_dask_worker_with_other_versions_is_one_error():
+    with pytest.raises(ConfigError, match=r"other versions than the client: numpy .* \(client 0.0\)"):
+        executors._on_dask(None, None, (), 0, "topic", {"numpy": "0.0"})

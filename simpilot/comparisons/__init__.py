@@ -16,7 +16,7 @@ def _f14_sensitivity(out: Path, task_path: Path | None = None, progress: bool = 
     from .f14_sensitivity import run_sweeps, write_outputs
 
     task = load_task(task_path or resolve(TASKS / "f14_tracking.toml"))
-    points, split, best = run_sweeps(task, progress)
+    points, split, best = run_sweeps(task)
     return write_outputs(points, split, best, out)
 
 
@@ -29,8 +29,7 @@ def _hess(out: Path, task_path: Path | None = None, progress: bool = True) -> li
 def _f14_study(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
     from .f14_study import run_study, write_outputs
 
-    study = run_study(task_path or resolve(TASKS / "f14_tracking.toml"), resolve(TASKS / "lab_ks_tracking.toml"),
-                      progress)
+    study = run_study(task_path or resolve(TASKS / "f14_tracking.toml"), resolve(TASKS / "lab_ks_tracking.toml"))
     return write_outputs(study, out) + _f14_sensitivity(out, task_path, progress)
 
 

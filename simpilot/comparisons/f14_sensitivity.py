@@ -15,8 +15,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
+from .. import executors
 from ..pilots.ocm.reading import read_parameters
 from ..pilots.ocm.solver import OcmParameters, OcmSolution, db_to_ratio, optimal_attention, solve
 from ..prediction import complete
@@ -67,12 +67,20 @@ def cases(task: Task) -> list[tuple[str, str, float, OcmParameters]]:
     return out
 
 
-def run_sweeps(task: Task, progress: bool = True) -> tuple[list[Point], dict[str, float], dict[str, float]]:
-    """All study points, the optimal attention split, and the scores at that optimum."""
+def _solve_job(task: Task, args: tuple, _report) -> dict[str, float]:
+    (params,) = args
+    return _scores(task, solve(task.plant.model, task.plant.noise_intensity, params))
+
+
+def run_sweeps(task: Task) -> tuple[list[Point], dict[str, float], dict[str, float]]:
+    """All study points (their OCM solves as one batch on the current executor), the optimal attention split, and
+    the scores at that optimum."""
     plant = task.plant
-    points = []
-    for study, series, x, params in tqdm(cases(task), desc="OCM solves", disable=not progress):
-        points.append(Point(study, series, x, _scores(task, solve(plant.model, plant.noise_intensity, params))))
+    todo = cases(task)
+    jobs = [executors.Job(_solve_job, task, (params,), 1.0, f"{study} {series} {x:g}")
+            for study, series, x, params in todo]
+    points = [Point(study, series, x, scores)
+              for (study, series, x, _), scores in zip(todo, executors.current().run(jobs, "OCM solves", unit="solves"))]
     groups = {g: list(names) for g, names in GROUPS.items()}
     split, best = optimal_attention(plant.model, plant.noise_intensity, _baseline(task), groups)
     return points, split, _scores(task, best)

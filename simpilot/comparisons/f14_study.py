@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy import optimize
-from tqdm import tqdm
 
+from .. import executors
 from ..pilots.ocm.reading import read_parameters
 from ..pilots.ocm.solver import OcmParameters, db_to_ratio, optimal_attention, solve
 from ..prediction import complete
@@ -340,12 +340,18 @@ class Study:
     intensity_curve: list[tuple[float, dict[str, float]]]  # baseline scores against W
 
 
-def run_study(path: Path, lab_path: Path, progress: bool = True) -> Study:
+def _convention_job(path: Path, args: tuple, _report) -> Row:
+    lab, variant, description, source = args
+    return evaluate(Case.load(path, variant), lab, variant, description, source, infer=variant != "unit_intensity")
+
+
+def run_study(path: Path, lab_path: Path) -> Study:
+    """Every convention evaluated (one batch on the current executor), the preliminary formulations, the intensity
+    curve."""
     lab = lab_sensitivity(lab_path)
-    rows = []
-    for variant, description, source in tqdm(CONVENTIONS, desc="conventions", disable=not progress):
-        case = Case.load(path, variant)
-        rows.append(evaluate(case, lab, variant, description, source, infer=variant != "unit_intensity"))
+    jobs = [executors.Job(_convention_job, path, (lab, *convention), 1.0, f"convention {convention[0] or 'baseline'}")
+            for convention in CONVENTIONS]
+    rows = executors.current().run(jobs, "conventions", unit="conventions")
     base = Case.load(path, None)
     curve = [(w, base.rms(scale=w / base.intensity)) for w in np.geomspace(0.25, 25.0, 13)]
     return Study(rows, preliminary(path), lab, curve)
