@@ -113,6 +113,10 @@ def _blas_threads() -> int:
     return max((i["num_threads"] for i in threadpool_info() if i.get("user_api") == "blas"), default=0)
 
 
+def _blas_job(_shared, _args, _report) -> int:
+    return _blas_threads()
+
+
 def _warm(shareds):
     """On each Dask worker: one tick of each workload (imports, the first vehicle built)."""
     for task_pilot, dt in shareds:
@@ -368,7 +372,8 @@ def main() -> None:
     rows: list[Measured] = []
     for n in args.workers:
         ex = executors.Embedded(n)
-        m = Measured(f"embedded, {n} process{'es' * (n > 1)}", "embedded", n, blas=_blas_threads())  # its workers are forks of this process
+        threads = max(executors.Embedded(n).run([executors.Job(_blas_job, None, ())] * 2, "BLAS threads"))
+        m = Measured(f"embedded, {n} process{'es' * (n > 1)}", "embedded", n, blas=threads)
         measure(ex, m, workloads, args)
         rows.append(m)
     plan_dask = [("local", n, None) for n in args.workers] + ([("remote", 0, args.scheduler)] if args.scheduler else [])
