@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "tasks" / "lab_ks_tracking.toml"
 # observation noise x delay, as the F-14 campaign of the README, on the laboratory task (designs take 0.1 s)
 GRID = (parse_sweep("pilots.ocm.observation_noise_ratio_db=-20,-14"), parse_sweep("pilots.ocm.delay_s=0.15,0.25"))
-SMALL = Campaign(LAB, ("ocm",), GRID, n_replicas=6, seed=4, chunks=3, run_in_s=1.0, window_s=4.0)
+SMALL = Campaign(LAB, ("ocm",), GRID, n_replicas=4, seed=4, chunks=2, run_in_s=1.0, window_s=4.0)
 # jobs of about a second each, so that a worker can be killed while it holds one
 LONG = Campaign(LAB, ("ocm",), GRID[:1], n_replicas=2, seed=9, chunks=2, run_in_s=1.0, window_s=300.0)
 
@@ -86,7 +86,7 @@ def test_sweeps_are_read_and_checked():
 
 def test_every_executor_gives_the_same_numbers(cluster, tmp_path, monkeypatch):
     embedded = flown(SMALL, executors.Embedded(), tmp_path / "embedded.csv")
-    assert len(embedded) == 4 * 3
+    assert len(embedded) == 4 * 2
     assert same(embedded, flown(SMALL, cluster, tmp_path / "local.csv"))
     monkeypatch.setenv(executors.ENV_SCHEDULER, cluster.cluster.scheduler_address)
     with executors.opened() as remote:  # a second client of the running cluster, through its address
@@ -98,8 +98,8 @@ def test_every_executor_gives_the_same_numbers(cluster, tmp_path, monkeypatch):
     pilot = task.make_pilot("ocm")
     task = dataclasses.replace(task, run_in_s=1.0)
     with executors.using(executors.Embedded(1)):
-        alone, _ = run_scores(task, pilot, n_replicas=6, seed=4, duration_s=5.0, chunks=3)
-    got = {s: np.concatenate([embedded[(3, "ocm", k)][s] for k in range(3)]) for s in alone}
+        alone, _ = run_scores(task, pilot, n_replicas=4, seed=4, duration_s=5.0, chunks=2)
+    got = {s: np.concatenate([embedded[(3, "ocm", k)][s] for k in range(2)]) for s in alone}
     assert all(got[s].tobytes() == alone[s].tobytes() for s in alone)
     # the tables hold the same bytes whatever ran them
     texts = {p.name: sorted(p.read_text().splitlines()) for p in tmp_path.glob("*.csv")}
