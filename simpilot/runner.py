@@ -119,12 +119,11 @@ def pilot_series(pilot: Pilot) -> tuple[Series, ...]:
 
 def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.SeedSequence = 0,
         duration_s: float | None = None, realtime: bool = False, log_path: LogRequest | str | Path | None = None,
-        progress: Callable[[int, np.ndarray | None], None] | None = None, memory_checked: bool = False,
+        progress: Callable[[int, np.ndarray | None], None] | None = None,
         viewers: tuple[Sink, ...] = ()) -> RunOutcome:
     """One run with its scores, (`log_path`) its log and its `viewers` (sinks its caller made and closes).
     What it needs is checked before the first tick: the log's size against the disk, the memory of
-    `n_replicas` against what is available (unless `memory_checked`: a batch's chunks, checked together),
-    the log's name (reserved, locked, never an input file). A run shorter than the task's run-in flies
+    `n_replicas` against what is available (a batch's chunk: where it runs), the log's name (reserved, locked, never an input file). A run shorter than the task's run-in flies
     and logs, and has no scores."""
     duration = task.duration_s if duration_s is None else duration_s
     loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
@@ -135,8 +134,7 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     # cannot cut the finalisation); one that came before the first tick leaves the run empty
     with stopping_on_signals(loop) as arrived:
         try:
-            if not memory_checked:
-                check_memory(loop, n_replicas)
+            check_memory(loop, n_replicas)
             if request is not None:
                 log_plan(task, n_replicas, duration, request).check(request.path)
                 sinks = (scores, McapLog(
@@ -200,14 +198,14 @@ def chunk_sizes(n_replicas: int, chunks: int) -> list[int]:
     return [n_replicas // chunks + (i < n_replicas % chunks) for i in range(chunks)]
 
 
-def chunk_jobs(task: Task, pilot: Pilot, n_replicas: int, seed: int, duration_s: float, chunks: int,
-               label: str = "") -> list[executors.Job]:
+def chunk_jobs(task: Task, pilot: Pilot, n_replicas: int, seed: int, duration_s: float,
+               chunks: int) -> list[executors.Job]:
     """An unlogged batch as seeded chunks: chunk i of several seeded by SeedSequence(seed).spawn(chunks)[i], a
     single chunk by the plain seed. Results depend on (seed, chunks) only, wherever the chunks run."""
     sizes = chunk_sizes(n_replicas, chunks)
     seeds = [seed] if len(sizes) == 1 else np.random.SeedSequence(seed).spawn(len(sizes))
     shared, sha256 = (task, pilot), file_sha256(task.vehicle_path)
-    return [executors.Job(_chunk, shared, (n, s, duration_s, len(sizes) > 1, sha256), n * duration_s, label)
+    return [executors.Job(_chunk, shared, (n, s, duration_s, len(sizes) > 1, sha256), n * duration_s)
             for n, s in zip(sizes, seeds)]
 
 
