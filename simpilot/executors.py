@@ -220,18 +220,19 @@ class Embedded(Executor):
     @staticmethod
     def _collect(futures, jobs, slots, shown, finish, keep_going, left) -> bool:
         """Results as they come; True when the pool broke (a worker died) with jobs left."""
-        pending = set(futures)
-        while pending:
+        pending, broken = set(futures), False
+        while pending and not broken:
             done, pending = concurrent.futures.wait(pending, timeout=POLL_S,
                                                     return_when=concurrent.futures.FIRST_COMPLETED)
             for i in left:
                 shown.report(i, slots[i])
-            for fut in done:
+            for fut in done:  # the jobs that finished before a worker died are kept
                 i = futures[fut]
                 try:
                     value = fut.result()
                 except concurrent.futures.process.BrokenProcessPool:
-                    return True
+                    broken = True
+                    continue
                 except SimpilotError as exc:
                     value = _settle(jobs[i], exc, keep_going)
                 except Exception as exc:  # noqa: BLE001 (a bug in the job: one line)
@@ -240,7 +241,7 @@ class Embedded(Executor):
                 shown.finished(i)
                 finish(i, value)
             shown.show()
-        return False
+        return broken
 
 
 def _stop(pool: concurrent.futures.ProcessPoolExecutor) -> None:
