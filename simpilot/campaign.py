@@ -11,7 +11,6 @@ chunks the table does not hold, and gives the same numbers.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import re
 import time
@@ -24,7 +23,7 @@ from . import __version__, executors
 from .errors import ConfigError, SimpilotError
 from .montecarlo import MonteCarloReport, Plan, check_replicas, plan, report
 from .results_table import ResultsTable
-from .runner import check_local_memory, chunk_jobs, chunk_sizes, concatenate
+from .runner import check_local_memory, chunk_jobs, chunk_sizes, concatenate, file_sha256
 from .task import Task, load_task
 
 _KEY = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)+")
@@ -125,13 +124,12 @@ class Campaign:
 
     def definition(self, base: Task) -> dict:
         """What fixes the campaign's numbers (its table's ``.json``): a table is resumed by the same one only."""
-        files = {"task": base.text, "vehicle": base.vehicle_path.read_text(encoding="utf-8"),
-                 "disturbance_filter": base.disturbance.filter_path.read_text(encoding="utf-8")}
+        files = {"task": base.path, "vehicle": base.vehicle_path, "disturbance_filter": base.disturbance.filter_path}
         return {"simpilot": __version__, "task_path": str(self.task_path), "variant": self.variant,
                 "disturbance": base.disturbance.kind, "pilots": list(self.pilots),
                 "sweeps": [[s.key, list(s.values)] for s in self.sweeps], "replicas": self.n_replicas,
                 "seed": self.seed, "chunks": self.chunks, "run_in_s": self.run_in_s, "window_s": self.window_s,
-                "sha256": {k: hashlib.sha256(v.encode()).hexdigest() for k, v in files.items()}}
+                "sha256": {k: file_sha256(path) for k, path in files.items()}}
 
 
 def _design(task: Task, args: tuple, _report) -> Plan:

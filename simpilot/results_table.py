@@ -93,13 +93,7 @@ class ResultsTable:
         if differ:
             raise ConfigError(f"{path} was written by another campaign: it differs in {', '.join(differ)} "
                               f"(run the same command with --resume, or start a new table)")
-        rows = table._read_rows(sizes)
-        tmp = path.with_name(path.name + ".tmp")
-        with tmp.open("w", encoding="utf-8", newline="") as out:
-            csv.writer(out, lineterminator="\n").writerows([table.columns, *rows])
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp, path)
+        table._replace(table._read_rows(sizes))
         table._file = path.open("a", encoding="utf-8", newline="")
         return table
 
@@ -148,6 +142,15 @@ class ResultsTable:
             rows.append([cell(values.get(c)) for c in self.columns])
         self._write(rows)
 
+    def _replace(self, rows: list[list[str]]) -> None:
+        """The table rewritten with its header and `rows`, on the disk before it replaces the old one."""
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("w", encoding="utf-8", newline="") as out:
+            csv.writer(out, lineterminator="\n").writerows([self.columns, *rows])
+            out.flush()
+            os.fsync(out.fileno())
+        os.replace(tmp, self.path)
+
     def _write(self, rows: Iterable[list]) -> None:
         csv.writer(self._file, lineterminator="\n").writerows(rows)
         self._file.flush()
@@ -165,12 +168,7 @@ class ResultsTable:
         with self.path.open(encoding="utf-8", newline="") as f:
             rows = list(csv.DictReader(f))
         rows.sort(key=lambda r: (int(r["point"]), pilots.index(r["pilot"]), int(r["replica"])))
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("w", encoding="utf-8", newline="") as out:
-            writer = csv.DictWriter(out, self.columns, lineterminator="\n")
-            writer.writeheader()
-            writer.writerows(rows)
-        os.replace(tmp, self.path)
+        self._replace([[r[c] for c in self.columns] for r in rows])
         try:
             import pyarrow as pa
             import pyarrow.parquet as pq

@@ -87,11 +87,10 @@ def main(args: argparse.Namespace) -> int:
     print(base.title)
     print("  MC = sqrt(mean window mean square) [95% CI]; continuous = the pilot model's own prediction; "
           "discrete = exact statistics of the simulated loop with this disturbance")
-    points = c.points()
     with executors.opened(args.cluster, args.scheduler) as executor:
-        print(f"  {len(points)} point(s) x {len(c.pilots)} pilot(s) x {len(chunk_sizes(c.n_replicas, c.chunks))} "
-              f"chunk(s) on {executor.description}")
         loaded = load_points(c)
+        print(f"  {len(loaded.points)} point(s) x {len(c.pilots)} pilot(s) x "
+              f"{len(chunk_sizes(c.n_replicas, c.chunks))} chunk(s) on {executor.description}")
         definition = c.definition(base)
         table = None if args.resume is None else ResultsTable.resume(  # checked before any pilot is designed
             args.resume, definition, c.keys, loaded.scores, chunk_sizes(c.n_replicas, c.chunks))
