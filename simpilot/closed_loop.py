@@ -205,16 +205,17 @@ class FrequencyLoop:
 
     def disturbance_mean_squares(self) -> np.ndarray:
         """E[s^2] of every signal from the disturbance alone: the sum over the sines of |T_d g|^2 / 2,
-        or (1/pi) int_0^inf |T_d H_x|^2 W dw for the filtered noise (H_x the filter's state response)."""
+        or (1/pi) int_0^inf sum_k |T_d H_x,k|^2 W dw for the filtered noise (H_x,k the filter's state response to
+        noise input k)."""
         dist = self.plant.disturbance
         if dist.sines is not None:
             T_d, _ = self.transfers(dist.sines.omega_rad_s)
             return np.sum(np.abs(np.einsum("fsd,fd->fs", T_d, dist.state_amplitudes)) ** 2, axis=0) / 2
         T_d, _ = self._on_grid
         f = dist.filter
-        H_x = f.state_response(OMEGA)
-        return np.trapezoid(np.abs(np.einsum("fsd,fd->fs", T_d, H_x)) ** 2 * f.intensity * OMEGA[:, None],
-                            np.log(OMEGA), axis=0) / np.pi
+        H_x = f.state_responses(OMEGA)  # (n_omega, n_d, noise inputs): their powers add
+        power = np.sum(np.abs(np.einsum("fsd,fdk->fsk", T_d, H_x)) ** 2, axis=2)
+        return np.trapezoid(power * f.intensity * OMEGA[:, None], np.log(OMEGA), axis=0) / np.pi
 
     def remnant_mean_squares(self, spectra: np.ndarray) -> np.ndarray:
         """E[s^2] of every signal per remnant source: spectra (n_omega on `omega`, n_controls) are the

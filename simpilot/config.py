@@ -188,6 +188,15 @@ class Section:
             raise ConfigError(f"{self.where}: '{key}' must be a list of strings (names on one line)")
         return list(value)
 
+    def numbers(self, key: str) -> list[float]:
+        """A non-empty list of finite numbers."""
+        value = self.get(key)
+        if value is None:
+            raise self._missing(key)
+        if not isinstance(value, list) or not value:
+            raise ConfigError(f"{self.where}: '{key}' must be a list of numbers")
+        return [check_number(v, f"{self.where}: '{key}' entry") for v in value]
+
     def path(self, key: str) -> Path:
         """A file path, relative to the folder of the file that names it."""
         return (self.folder / self.string(key)).resolve()

@@ -20,6 +20,8 @@ from .handling.spec import read_handling
 from .config import Section, did_you_mean, label, read_toml
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .disturbances import ShapingFilter, SinesDesign, design_sines, make_disturbance
+from .disturbances.sines import SPACINGS
+from .disturbances.sines_and_noise import SinesAndNoise
 from .errors import ConfigError
 from .linear.model_file import ModelFile, load_model_file
 from .pilots import PILOTS, make_pilot
@@ -34,11 +36,13 @@ from .vehicles.transport_delay import DelayedVehicle
 class DisturbanceSpec:
     kind: str
     filter_path: Path
-    output: str             # the filter output a sum of sines reproduces
+    output: str             # the filter output a sum of sines reproduces (the first of `sines_outputs`)
     intensity: float        # of the white noise into the filter
     n_sines: int
     period_s: float
     band_power_fraction: float
+    sines_outputs: tuple[str, ...] = ()  # with several noise inputs: each output's component flown as sines
+    spacing: str = "log"  # how the sines are placed (`sines.SPACINGS`)
 
 
 @dataclass(frozen=True)
@@ -92,7 +96,10 @@ class Task:
     @cached_property
     def sines(self) -> SinesDesign:
         d = self.disturbance
-        return design_sines(self.shaping_filter, d.n_sines, d.period_s, d.band_power_fraction)
+        if self.shaping_filter.n_noises > 1:
+            raise ConfigError(f"{d.filter_path}: a filter of {self.shaping_filter.n_noises} noises has sines per "
+                              f"component ({', '.join(d.sines_outputs)}), not one design")
+        return design_sines(self.shaping_filter, d.n_sines, d.period_s, d.band_power_fraction, d.spacing)
 
     @cached_property
     def signals(self) -> SignalMap:
@@ -123,6 +130,13 @@ class Task:
         return vehicle
 
     def make_disturbance(self) -> Disturbance:
+        d = self.disturbance
+        if d.kind == "sum_of_sines" and self.shaping_filter.n_noises > 1:
+            try:
+                return SinesAndNoise(self.shaping_filter, d.sines_outputs, d.n_sines, d.period_s,
+                                     d.band_power_fraction, self.dt_s, d.spacing)
+            except ConfigError as exc:
+                raise ConfigError(f"{d.filter_path}: {exc}") from None
         sines = self.sines if self.disturbance.kind == "sum_of_sines" else None
         return make_disturbance(self.disturbance.kind, self.shaping_filter, sines, self.dt_s)
 
@@ -163,10 +177,15 @@ def load_task(path: str | Path, disturbance_kind: str | None = None, variant: st
     dsec.accept("kind")  # the file's choice, also when overridden
     if kind not in DISTURBANCE_KINDS:
         raise ConfigError(f"unknown disturbance kind {kind!r}; known: {', '.join(DISTURBANCE_KINDS)}")
+    outputs = tuple(dsec.strings("output")) if isinstance(dsec.get("output"), list) else (dsec.string("output"),)
+    if not outputs:
+        raise ConfigError(f"{dsec.where}: 'output' names no filter output")
     dist = DisturbanceSpec(
         kind=kind,
         filter_path=dsec.path("filter"),
-        output=dsec.string("output"),
+        output=outputs[0],
+        sines_outputs=outputs,
+        spacing=dsec.choice("sines_spacing", SPACINGS, "log"),
         intensity=dsec.number("intensity", positive=True),
         n_sines=dsec.integer("n_sines", minimum=1),
         period_s=dsec.number("period_s", positive=True),

@@ -109,7 +109,7 @@ def test_solver_failures_are_named(task, small, monkeypatch):
 
 def test_delay_must_be_whole_ticks(small):
     sol = solve_task(small, params_of(small).replace(delay_s=0.205))
-    with pytest.raises(ConfigError, match="OCM delay 0.205 s must be a whole number"):
+    with pytest.raises(ConfigError, match=r"OCM delay \(with the common cue delay\) 0.205 s must be a whole number"):
         OcmPilot(sol, small.dt_s)
 
 

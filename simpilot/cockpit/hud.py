@@ -40,6 +40,8 @@ FRAME_HZ = 60.0
 class Hud:
     """Loop sink drawing the HUD; `countdown` before the run and `end_screen` after it."""
 
+    INSTRUCTION = "keep the reticle on the target"
+
     def __init__(self, surface: pygame.Surface, spec: HudSpec, *, duration_s: float, run_in_s: float,
                  device: Callable[[], str], frame_hz: float = FRAME_HZ):
         self.surface, self.spec = surface, spec
@@ -73,6 +75,10 @@ class Hud:
         self.draw(self.spec.roles(values[0]), k * self.dt_s)
         pygame.display.flip()
         self.frames += 1
+
+    def _resting(self) -> None:
+        """The picture behind the countdown."""
+        self._reticle(0.0)
 
     def draw(self, at: dict[str, float], t_s: float) -> None:
         """One frame: `at` gives each of `hud_spec.ROLES` in deg (`HudSpec.roles`: trims added)."""
@@ -157,11 +163,10 @@ class Hud:
                     if ends_run(event):
                         raise KeyboardInterrupt
                 self.surface.fill(BACKGROUND)
-                self._reticle(0.0)
+                self._resting()
                 label = self.big.render(str(left), True, TEXT)
                 self.surface.blit(label, label.get_rect(center=(self.centre[0], self.centre[1] - 230)))
-                self._write(f"keep the reticle on the target; {self.duration_s:.0f} s; Esc ends the run",
-                            (12, 10))
+                self._write(f"{self.INSTRUCTION}; {self.duration_s:.0f} s; Esc ends the run", (12, 10))
                 self._write(self.device(), (12, self.surface.get_size()[1] - 58))
                 pygame.display.flip()
                 pygame.time.wait(15)

@@ -63,11 +63,49 @@ class HudSpec:
         return out
 
 
-def read_hud(sec: Section) -> HudSpec | None:
-    """``[hud]`` of a task file, or None when it has none (such a task cannot be flown by a person)."""
+#: what places the hover display's symbols (seed 001's task): the helicopter over the deck's hover point (ft:
+#: rail-rail right, bow-stern up), its height above the pad (ft), attitude and heading (deg), the deck's motion
+HOVER_ROLES = ("rail_rail", "bow_stern", "height", "bank", "pitch", "heading", "ship_heave", "ship_pitch", "ship_roll")
+
+
+@dataclass(frozen=True)
+class HoverSpec:
+    """A hover display (seed 001): a top view of the position error over the deck, a height scale with the pad,
+    an attitude indicator with the deck's roll and pitch, a heading scale."""
+
+    rail_rail: str
+    bow_stern: str
+    height: str
+    bank: str = ""
+    pitch: str = ""
+    heading: str = ""
+    ship_heave: str = ""
+    ship_pitch: str = ""
+    ship_roll: str = ""
+    position_range_ft: float = 30.0  # the top view's half width
+    height_range_ft: float = 15.0    # the height scale's half height
+
+    @property
+    def signals(self) -> tuple[str, ...]:
+        return tuple(getattr(self, role) for role in HOVER_ROLES if getattr(self, role))
+
+    def roles(self, values: np.ndarray) -> dict[str, float]:
+        given = dict(zip((r for r in HOVER_ROLES if getattr(self, r)), (float(v) for v in values)))
+        return {role: given.get(role, 0.0) for role in HOVER_ROLES}
+
+
+def read_hud(sec: Section) -> HudSpec | HoverSpec | None:
+    """``[hud]`` of a task file, or None when it has none (such a task cannot be flown by a person); ``kind =
+    "hover"`` gives a hover display, else the gunsight."""
     if not sec.data:
         return None
     sec.accept("source")
+    if sec.choice("kind", ("gunsight", "hover"), "gunsight") == "hover":
+        named = {role: sec.name(role) for role in HOVER_ROLES[:3]}
+        optional = {role: sec.name(role) if sec.has(role) else "" for role in HOVER_ROLES[3:]}
+        return HoverSpec(**named, **optional,
+                         position_range_ft=sec.number("position_range_ft", 30.0, positive=True),
+                         height_range_ft=sec.number("height_range_ft", 15.0, positive=True))
     optional = {role: sec.name(role) if sec.has(role) else "" for role in ROLES if role != "target_elevation"}
     return HudSpec(target_elevation=sec.name("target_elevation"), **optional,
                    bank_trim_deg=sec.number("bank_trim_deg", 0.0), pitch_trim_deg=sec.number("pitch_trim_deg", 0.0),

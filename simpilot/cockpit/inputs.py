@@ -18,12 +18,20 @@ from .virtual import VirtualJoystick
 from .window import ends_run
 
 
+#: the keys that drive raw axes without a joystick, as (key for +1, key for -1) per axis index: the arrows x and
+#: y (Up pushes), W / S the z axis (a collective or throttle lever), D / A the rz axis (pedals)
+KEY_AXES = (0, 1, 2, 5)
+KEY_PAIRS = ((pygame.K_RIGHT, pygame.K_LEFT), (pygame.K_DOWN, pygame.K_UP), (pygame.K_w, pygame.K_s),
+             (pygame.K_d, pygame.K_a))
+
+
 class PygameInput:
     """The raw stick: the connected joystick whose name contains the config's `device` (the first found;
     one plugged in while flying is taken up, one pulled out hands over to the mouse), else the mouse (its
     offset from the window's centre, `travel_px` being full travel, while the pointer is in the window)
-    plus the arrow keys (Up pushes, Down pulls; the axis ramps at `rate_per_s` while held and returns at
-    `return_per_s`). `virtual` is plugged in as a joystick is, and `paced=False` lets it fly unpaced."""
+    plus the keys (`KEY_PAIRS`: the arrows, Up pushes and Down pulls; W / S a lever; D / A pedals; an axis
+    ramps at `rate_per_s` while held and returns at `return_per_s`). `virtual` is plugged in as a joystick
+    is, and `paced=False` lets it fly unpaced."""
 
     def __init__(self, config: StickConfig, stick_map: StickMap, window: pygame.Surface, *, mode: str = "auto",
                  virtual: VirtualJoystick | None = None, paced: bool = True):
@@ -36,7 +44,7 @@ class PygameInput:
         self.config, self.stick_map, self.paced = config, stick_map, paced
         self._mode, self._centre = mode, np.array(window.get_size(), dtype=float) / 2
         self._joystick = None
-        self._keys = np.zeros(2)
+        self._keys = np.zeros(len(KEY_AXES))
         self._last_t = 0.0
         self._quit_sent = False
         self.notice = ""  # the last device change, for the HUD
@@ -108,14 +116,14 @@ class PygameInput:
             if isinstance(device, VirtualJoystick):
                 device.update(t_s, displays)
             return np.array([device.get_axis(i) for i in range(n)])
-        raw = np.zeros(max(n, 2))
+        raw = np.zeros(max(n, max(KEY_AXES) + 1))
         dt, self._last_t = t_s - self._last_t, t_s
         pressed = pygame.key.get_pressed()
-        held = np.array([pressed[pygame.K_RIGHT] - pressed[pygame.K_LEFT], pressed[pygame.K_DOWN] - pressed[pygame.K_UP]])
+        held = np.array([pressed[plus] - pressed[minus] for plus, minus in KEY_PAIRS])
         returning = np.sign(self._keys) * np.minimum(np.abs(self._keys), self.config.key_return_per_s * dt)
         self._keys = np.clip(np.where(held != 0, self._keys + held * self.config.key_rate_per_s * dt,
                                       self._keys - returning), -1.0, 1.0)
-        raw[:2] = self._keys
+        raw[list(KEY_AXES)] = self._keys
         if pygame.mouse.get_focused():
             raw[:2] += (np.array(pygame.mouse.get_pos(), dtype=float) - self._centre) / self.config.mouse_travel_px
         return np.clip(raw[:n], -1.0, 1.0)

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..config import read_toml
-from ..disturbances.sines import crest_factor
+from ..disturbances.sines import SinesDesign, crest_factor
+from ..disturbances.sines_and_noise import SinesAndNoise
 from ..errors import SimpilotError
 from ..linear.model_file import ModelFile, load_model_file, match_eigenvalues
 from ..pilots import PILOTS
@@ -99,14 +100,7 @@ def print_jsbsim(vehicle: JsbsimVehicle) -> None:
         print(f"    {y.real:12.5g} {y.imag:+12.5g}j  {x.real:12.5g} {x.imag:+12.5g}j  |diff| {abs(x - y):.1e}")
 
 
-def print_task(task: Task) -> None:
-    print(f"{task.name}\n  file: {task.path}")
-    print(f"  dt {task.dt_s:g} s, run-in {task.run_in_s:g} s, scoring window {task.measurement_s:g} s")
-    d = task.disturbance
-    f = task.shaping_filter
-    print(f"  disturbance: {d.kind}; filter {d.filter_path.name} (states {', '.join(f.model.state_names)}), "
-          f"output {d.output}, noise intensity {d.intensity:g}, variance {f.variance():.4g}")
-    s = task.sines
+def print_sines(s: SinesDesign) -> None:
     print(f"  sum of {len(s.harmonics)} sines, T_m {s.period_s:g} s, total variance {s.variance:.4g} "
           f"(crest factor {crest_factor(s, np.random.default_rng(0).uniform(0, 2 * np.pi, len(s.harmonics))):.2f} "
           "for seed-0 phases):")
@@ -114,6 +108,24 @@ def print_task(task: Task) -> None:
     for i, (k, w, a) in enumerate(zip(s.harmonics, s.omega_rad_s, s.amplitude)):
         band = f"{s.band_edges_rad_s[i]:.3f}-{s.band_edges_rad_s[i + 1]:.3f}"
         print(f"    {k:>4} {w:>12.4f} {a:>10.4f} {band:>20}")
+
+
+def print_task(task: Task) -> None:
+    print(f"{task.name}\n  file: {task.path}")
+    print(f"  dt {task.dt_s:g} s, run-in {task.run_in_s:g} s, scoring window {task.measurement_s:g} s")
+    d = task.disturbance
+    f = task.shaping_filter
+    print(f"  disturbance: {d.kind}; filter {d.filter_path.name} (states {', '.join(f.model.state_names)}), "
+          f"output {d.output}, noise intensity {d.intensity:g}, variance {f.variance():.4g}")
+    if f.n_noises == 1:
+        print_sines(task.sines)
+    else:
+        mixed = SinesAndNoise(f, d.sines_outputs, d.n_sines, d.period_s, d.band_power_fraction, task.dt_s, d.spacing)
+        print(f"  {f.n_noises} independent noise inputs; flown as sines (kind sum_of_sines): "
+              f"{', '.join(mixed.designs) or 'none (their outputs are still)'}, the rest as filtered noise")
+        for name, design in mixed.designs.items():
+            print(f"  {name}:")
+            print_sines(design)
     for derived in task.derived:
         how = ("sqrt(sum of squares of " + ", ".join(n for n, _ in derived.terms) + ")" if derived.root_sum_square
                else " + ".join(f"{c:g} {n}" for n, c in derived.terms))

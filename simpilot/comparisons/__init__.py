@@ -57,11 +57,17 @@ def _delay(out: Path, task_path: Path | None = None, progress: bool = True) -> l
     return report(out, task_path, progress)
 
 
+def _hover(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
+    from .hover import report
+
+    return report(out, task_path, progress)
+
+
 #: name -> (output folder, task file or None, progress) -> files written; the functions are private so that
 #: they never hide the submodule of the same name
 COMPARISONS = {"f14-sensitivity": _f14_sensitivity, "f14-study": _f14_study, "hess": _hess,
                "hess-statements": _hess_statements, "structural-gap": _structural_gap,
-               "nonlinear-gap": _nonlinear_gap, "delay": _delay}
+               "nonlinear-gap": _nonlinear_gap, "delay": _delay, "hover": _hover}
 
 
 def run_comparison(name: str, out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:

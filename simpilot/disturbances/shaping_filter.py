@@ -1,9 +1,10 @@
-"""A shaping filter: white noise through a stable linear filter (seed 000 Sec. 3: the reticle).
+"""A shaping filter: white noise through a stable linear filter (seed 000 Sec. 3: the reticle; seed 001:
+the Dryden gusts and the ship's heave).
 
-The filter x_d' = A x_d + E w, outputs C x_d, w white with two-sided intensity W. Its
-`output` r = c x_d (the signal a sum of sines reproduces) has the two-sided spectrum
-S(omega) = W |c (j omega I - A)^-1 E|^2 and the variance (1/pi) int_0^inf S d omega = c X c',
-A X + X A' + E W E' = 0.
+The filter x_d' = A x_d + E w, outputs C x_d, w white with two-sided intensity W I (one or several
+independent noise inputs, each column of E scaled to its own channel). Its `output` r = c x_d (the signal
+a sum of sines reproduces) has the two-sided spectrum S(omega) = W sum_k |c (j omega I - A)^-1 E_k|^2 and
+the variance (1/pi) int_0^inf S d omega = c X c', A X + X A' + E W E' = 0.
 """
 
 from __future__ import annotations
@@ -31,13 +32,13 @@ class ShapingFilter:
     output: str
 
     def __post_init__(self) -> None:
-        if self.model.B.shape[1] or self.model.E.shape[1] != 1:
-            raise ConfigError("a shaping filter has one white-noise input and no control inputs")
+        if self.model.B.shape[1] or self.model.E.shape[1] < 1:
+            raise ConfigError("a shaping filter has white-noise inputs and no control inputs")
         if np.max(np.linalg.eigvals(self.model.A).real) >= 0:
             raise ConfigError("the shaping filter is not stable")
         self.model.output_index([self.output], "filter output")
         self.stationary_factor()  # a filter its noise does not wholly reach is refused here
-        if not self.variance() > 0:
+        if self.n_noises == 1 and not self.variance() > 0:  # several noises: a named output may be still
             raise ConfigError(f"the filter's output {self.output!r} receives none of its white noise")
 
     @staticmethod
@@ -51,7 +52,16 @@ class ShapingFilter:
 
     def stationary_factor(self) -> np.ndarray:
         """L with L L' = X, the stationary state covariance (A X + X A' + E W E' = 0)."""
-        return self._factor(stationary_covariance(self.A, self.E, np.array([[self.intensity]])))
+        return self._factor(stationary_covariance(self.A, self.E, self.W))
+
+    @property
+    def W(self) -> np.ndarray:
+        """The noise inputs' intensity matrix, W I."""
+        return self.intensity * np.eye(self.E.shape[1])
+
+    @property
+    def n_noises(self) -> int:
+        return self.E.shape[1]
 
     @property
     def A(self) -> np.ndarray:
@@ -65,26 +75,31 @@ class ShapingFilter:
     def c(self) -> np.ndarray:
         return self.model.C[self.model.output_index([self.output])[0]]
 
-    def state_response(self, omega_rad_s: float | np.ndarray) -> np.ndarray:
-        """(j omega I - A)^-1 E: the state response to a unit complex exponential input, (n,) for one
-        frequency, (n_omega, n) for an array of them."""
+    def state_responses(self, omega_rad_s: float | np.ndarray) -> np.ndarray:
+        """(j omega I - A)^-1 E: the state response to a unit complex exponential at each noise input,
+        (n, k) for one frequency, (n_omega, n, k) for an array of them."""
         M = 1j * np.asarray(omega_rad_s, float)[..., None, None] * np.eye(self.A.shape[0]) - self.A
-        return np.linalg.solve(M, np.broadcast_to(self.E[:, :1], (*M.shape[:-1], 1)))[..., 0]
+        return np.linalg.solve(M, np.broadcast_to(self.E, (*M.shape[:-1], self.E.shape[1])))
+
+    def state_response(self, omega_rad_s: float | np.ndarray) -> np.ndarray:
+        """The state response of a one-input filter, (n,) or (n_omega, n) (sines stand in for one noise)."""
+        if self.n_noises != 1:
+            raise ConfigError(f"the filter has {self.n_noises} noise inputs: a sum of sines stands in for one")
+        return self.state_responses(omega_rad_s)[..., 0]
 
     def spectrum(self, omega_rad_s: float) -> float:
         """Two-sided power spectral density of r, (unit of r)^2 s / rad."""
-        return self.intensity * abs(self.c @ self.state_response(omega_rad_s)) ** 2
+        return self.intensity * float(np.sum(np.abs(self.c @ self.state_responses(omega_rad_s)) ** 2))
 
     def variance(self) -> float:
         """Var r = c X c' with A X + X A' + E W E' = 0."""
-        X = stationary_covariance(self.A, self.E, np.array([[self.intensity]]))
+        X = stationary_covariance(self.A, self.E, self.W)
         return float(self.c @ X @ self.c)
 
     def discretised(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(Phi, L): x_d[k+1] = Phi x_d[k] + L z[k], z ~ N(0, I), exact: Phi = e^{A dt} and
         L L' = int_0^dt e^{As} E W E' e^{A's} ds (Van Loan)."""
-        W = np.array([[self.intensity]])
-        return scipy.linalg.expm(self.A * dt), self._factor(noise_covariance(self.A, self.E, W, dt))
+        return scipy.linalg.expm(self.A * dt), self._factor(noise_covariance(self.A, self.E, self.W, dt))
 
     def band_power(self, lo: float, hi: float) -> float:
         """(1/pi) int_lo^hi S(omega) d omega: variance carried by the band [lo, hi]."""

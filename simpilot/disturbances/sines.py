@@ -34,20 +34,31 @@ class SinesDesign:
         return float(np.sum(self.amplitude**2) / 2.0)
 
 
+#: how `design_sines` places the sines: log-uniformly over the band (seed 000's 13 sines), or one at the
+#: median of each of n equal shares of the variance (a narrow-band spectrum such as seed 001's ship heave)
+SPACINGS = ("log", "equal_power")
+
+
 def design_sines(
-    filt: ShapingFilter, n_sines: int, period_s: float, band_power_fraction: float
+    filt: ShapingFilter, n_sines: int, period_s: float, band_power_fraction: float, spacing: str = "log"
 ) -> SinesDesign:
     """Spread `n_sines` distinct harmonics of 2 pi / T_m log-uniformly from the first harmonic
-    to the band edge holding `band_power_fraction` of the filter's variance; each sine takes
+    to the band edge holding `band_power_fraction` of the filter's variance ("log"), or at the
+    frequencies below which (i + 1/2) / n of the variance lies ("equal_power"); each sine takes
     the filter power between the geometric midpoints to its neighbours (first band from 0,
     last band to infinity)."""
     if n_sines < 1:
         raise ConfigError(f"n_sines must be >= 1, got {n_sines}")
     if not 0 < band_power_fraction < 1:
         raise ConfigError(f"band_power_fraction must be in (0, 1), got {band_power_fraction}")
+    if spacing not in SPACINGS:
+        raise ConfigError(f"unknown sines spacing {spacing!r}; known: {', '.join(SPACINGS)}")
     w0 = 2 * np.pi / period_s
-    k_top = max(n_sines, int(np.ceil(filt.band_edge(band_power_fraction) / w0)))
-    grid = np.geomspace(1.0, k_top, n_sines)
+    if spacing == "log":
+        k_top = max(n_sines, int(np.ceil(filt.band_edge(band_power_fraction) / w0)))
+        grid = np.geomspace(1.0, k_top, n_sines)
+    else:
+        grid = np.array([filt.band_edge((i + 0.5) / n_sines) for i in range(n_sines)]) / w0
     k = np.zeros(n_sines, dtype=int)
     for i, g in enumerate(grid):
         k[i] = max(int(round(g)), k[i - 1] + 1 if i else 1)

@@ -165,17 +165,31 @@ def whole_ticks(t_s: float, dt: float, what: str, minimum: int = 0) -> int:
     return int(round(n))
 
 
+#: the largest |Re lambda| h of one Van Loan step in `noise_covariance` (e^5 = 148: three digits at most)
+FAST_MODE_STEP = 5.0
+
+
 def noise_covariance(A: np.ndarray, E: np.ndarray, W: np.ndarray, dt: float) -> np.ndarray:
     """Q = int_0^dt e^{As} E W E' e^{A's} ds: covariance of the state increment over one step
-    driven by continuous white noise of intensity W (Van Loan's method)."""
+    driven by continuous white noise of intensity W (Van Loan's method). Van Loan's exponential holds
+    e^{-A dt}, whose growth e^{|Re lambda| dt} over a fast mode eats the digits of the result (a fast Pade
+    section over the OCM's delay): the step is then halved k times until |Re lambda| h <= FAST_MODE_STEP
+    and doubled back exactly, Q(2h) = Q(h) + e^{Ah} Q(h) e^{A'h}."""
     n = A.shape[0]
     G = E @ np.atleast_2d(W) @ E.T
+    fast = float(np.max(np.abs(np.linalg.eigvals(A).real), initial=0.0)) * dt / FAST_MODE_STEP
+    k = int(np.ceil(np.log2(fast))) if fast > 1 else 0
+    h = dt / 2**k
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n] = -A
     M[:n, n:] = G
     M[n:, n:] = A.T
-    F = scipy.linalg.expm(M * dt)
+    F = scipy.linalg.expm(M * h)
     Q = F[n:, n:].T @ F[:n, n:]
+    Phi = F[n:, n:].T  # e^{A h}
+    for _ in range(k):
+        Q = Q + Phi @ Q @ Phi.T
+        Phi = Phi @ Phi
     return 0.5 * (Q + Q.T)
 
 

@@ -1,9 +1,13 @@
 """The OCM pilot in the loop: the solved model (`solver`) realised at the loop rate.
 
-Per tick k (dt, delay tau = d dt exactly):
+Per tick k (dt, delay tau = d dt exactly, display i's cue increment (n_i + f_i) dt, 0 <= f_i < 1):
 
+0. sensors (seed 001 Fig 2, where a display has sensor dynamics): y[k] through their exact ZOH
+   discretisation, y_s[k] = C_s x_s[k] + D_s y[k], x_s[k+1] = Phi_s x_s[k] + G_s y[k];
 1. perception: the display sample y[k] plus observation noise v[k] ~ N(0, V_y / dt) enters a
-   d-tick delay line; the pilot perceives y_p[k] = y[k-d] + v[k-d] (zero before t = tau);
+   delay line; the pilot perceives y_p[k] = y[k-d] + v[k-d] (zero before t = tau), display i
+   interpolated between samples for its cue increment, (1 - f_i) s_i[k-d-n_i] + f_i s_i[k-d-n_i-1]
+   (s = y + v): a delay here, Pade sections in the model the filter runs on (`solver`);
 2. prediction and gain: u_c[k] = -Lbar (e^{A1 tau} p[k] + q[k]), where the predictor integral
    q(t) = int_{t-tau}^t e^{A1 (t-s)} B1 u_c(s) ds is, for commands held over each tick, exactly
    q[k] = sum_{i=1..d} e^{A1 (i-1) dt} Gam u_c[k-i] (Gam = int_0^dt e^{A1 s} ds B1): a d-tap FIR;
@@ -20,6 +24,7 @@ continuous-time OCM; `discrete_system` is this map exactly, so the loop's own st
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal
 
 from ...blocks import Needs
 from ...delay import DelayLine
@@ -41,7 +46,13 @@ class OcmPilot:
         self.solution, self.dt = s, dt
         self.displays = tuple(d.name for d in s.params.displays)
         self.controls = tuple(s.params.controls)
-        self.delay_ticks = d = whole_ticks(s.params.delay_s, dt, "OCM delay", minimum=1)
+        self.delay_ticks = d = whole_ticks(s.delay_s, dt, "OCM delay (with the common cue delay)", minimum=1)
+        ticks = s.cue_increments_s / dt
+        whole = np.floor(ticks + 1e-9)
+        self._fractions = np.where(ticks - whole > 1e-9, ticks - whole, 0.0)[:, None]  # f_i
+        self._increments = whole.astype(int)  # n_i
+        self._seen_ticks = d + self._increments  # each display's whole ticks of delay (then f_i of one more)
+        self._interpolated = bool(self._fractions.any())
         self._offsets = None if display_offsets is None else display_offsets[:, None]
         n1, m, ny = s.A1.shape[0], s.T_N.shape[0], s.C1.shape[0]
         self._sizes = (n1, m, ny)
@@ -75,7 +86,8 @@ class OcmPilot:
         filter_step = np.hstack([self._filter.G_late, self._filter.Phi])
         self._filter_step = np.vstack([filter_step, self._gain_p @ filter_step])
         self._motor_step = np.hstack([self._motor.Phi, self._motor.G_late])
-        self._perceived = DelayLine(d)       # y + v, perceived d ticks late
+        self._perceived = DelayLine(int((self._seen_ticks + (self._fractions[:, 0] > 0)).max()))  # y + v
+        self._sensors = _sensor_stage(s.params.displays, dt)  # (Phi_s, G_s, C_s, D_s) or None
         self._commands = DelayLine(d - 1)    # u_c of the last d ticks
         self._noise = NoiseSource(ny + m)
 
@@ -83,6 +95,7 @@ class OcmPilot:
         n1, m, ny = self._sizes
         self._noise.reset(rng, n_replicas)
         self._perceived.reset((ny, n_replicas))
+        self._sensed = None if self._sensors is None else np.zeros((self._sensors[0].shape[0], n_replicas))
         self._commands.reset((m, n_replicas))
         self._history = self._commands.history()
         self._noises = np.zeros((ny + m, n_replicas))
@@ -99,6 +112,9 @@ class OcmPilot:
 
     def step(self, displays: np.ndarray) -> np.ndarray:
         y = displays.T if self._offsets is None else displays.T - self._offsets
+        if self._sensors is not None:
+            Phi_s, G_s, C_s, D_s = self._sensors
+            y, self._sensed = C_s @ self._sensed + D_s @ y, Phi_s @ self._sensed + G_s @ y
         late, seen, filter_in, filter_out, gain_part, u_c, motor_in, motor_out, out = self._views[self._parity]
         self._parity ^= 1
         commands, perceived = self._commands, self._perceived
@@ -108,7 +124,13 @@ class OcmPilot:
         np.dot(self._taps_by_position[commands.position], self._history, out=u_c)
         u_c -= gain_part  # gain_p p[k]
         late[:] = commands.delayed(self.delay_ticks - 1)  # u_c[k-d]
-        seen[:] = perceived.delayed(self.delay_ticks)  # y_p[k]
+        if self._interpolated:  # y_p[k], display i (1 - f_i) s[k-d-n_i] + f_i s[k-d-n_i-1]
+            early, late_s = perceived.delayed_rows(self._seen_ticks), perceived.delayed_rows(self._seen_ticks + 1)
+            np.add(early, self._fractions * (late_s - early), out=seen)
+        elif self._increments.any():
+            seen[:] = perceived.delayed_rows(self._seen_ticks)
+        else:
+            seen[:] = perceived.delayed(self.delay_ticks)  # y_p[k]
         np.dot(self._filter_step, filter_in, out=filter_out)
         np.dot(self._motor_step, motor_in, out=motor_out)
         motor_out += self._motor_noise
@@ -117,12 +139,14 @@ class OcmPilot:
 
     def discrete_system(self) -> DiscreteSystem:
         """The exact map [displays; unit noises (observation, then motor)] -> controls that `step` runs.
-        State [p, u, perceived y + v at k-1..k-d, u_c at k-1..k-d]."""
+        State [p, u, sensor states, perceived y + v at k-1..k-D (D the longest display delay), u_c at k-1..k-d]."""
         n1, m, ny = self._sizes
-        d = self.delay_ticks
-        p, u = slice(0, n1), slice(n1, n1 + m)
-        seen = [slice(n1 + m + i * ny, n1 + m + (i + 1) * ny) for i in range(d)]
-        base = n1 + m + d * ny
+        d, D = self.delay_ticks, self._perceived.depth - 1
+        n_s = 0 if self._sensors is None else self._sensors[0].shape[0]
+        p, u, x_s = slice(0, n1), slice(n1, n1 + m), slice(n1 + m, n1 + m + n_s)
+        top = n1 + m + n_s
+        seen = [slice(top + i * ny, top + (i + 1) * ny) for i in range(D)]
+        base = top + D * ny
         cmd = [slice(base + i * m, base + (i + 1) * m) for i in range(d)]
         nc = base + d * m
         Uc = np.zeros((m, nc))  # u_c[k] over the state; command block i holds u_c[k-1-i]
@@ -132,15 +156,23 @@ class OcmPilot:
         Phi, G = np.zeros((nc, nc)), np.zeros((nc, ny + ny + m))
         Phi[p, p] = self._filter.Phi
         Phi[p, cmd[-1]] = self._filter.G_late[:, :m]
-        Phi[p, seen[-1]] = self._filter.G_late[:, m:]
+        for i, (ticks, f) in enumerate(zip(self._seen_ticks, self._fractions[:, 0])):  # display i `ticks` (+ f) late
+            Phi[p, seen[ticks - 1].start + i] += (1 - f) * self._filter.G_late[:, m + i]
+            if f:
+                Phi[p, seen[ticks].start + i] += f * self._filter.G_late[:, m + i]
         Phi[u, u] = self._motor.Phi
         Phi[u] += self._motor.G_late @ Uc
         G[u, ny + ny:] = self._motor.G_late * self._motor_sd
-        G[seen[0], :ny] = np.eye(ny)
+        if self._sensors is None:
+            G[seen[0], :ny] = np.eye(ny)
+        else:
+            Phi_s, G_s, C_s, D_s = self._sensors
+            G[seen[0], :ny], Phi[seen[0], x_s], Phi[x_s, x_s], G[x_s, :ny] = D_s, C_s, Phi_s, G_s
         G[seen[0], ny:ny + ny] = np.diag(self._obs_sd)
         Phi[cmd[0]] = Uc
-        for i in range(1, d):
+        for i in range(1, D):
             Phi[seen[i], seen[i - 1]] = np.eye(ny)
+        for i in range(1, d):
             Phi[cmd[i], cmd[i - 1]] = np.eye(m)
         C = np.zeros((m, nc))
         C[:, u] = np.eye(m)
@@ -156,12 +188,36 @@ class OcmPilot:
 
     def parameters(self) -> dict:
         s = self.solution
-        return {"delay_s": s.params.delay_s, "motor_time_constants_s": np.diag(s.T_N).tolist(),
-                "observation_noise_V_y": dict(zip(self.displays, np.diag(s.V_y).tolist())),
-                "motor_noise_V_u": dict(zip(self.controls, np.diag(s.V_u).tolist())), "iterations": s.iterations}
+        out = {"delay_s": s.delay_s, "motor_time_constants_s": np.diag(s.T_N).tolist(),
+               "observation_noise_V_y": dict(zip(self.displays, np.diag(s.V_y).tolist())),
+               "motor_noise_V_u": dict(zip(self.controls, np.diag(s.V_u).tolist())), "iterations": s.iterations}
+        if s.cue_increments_s.any():  # the cue delays beyond the common one (in delay_s)
+            out["cue_delay_increments_s"] = dict(zip(self.displays, s.cue_increments_s.tolist()))
+        return out
 
     def close(self) -> None:
         self._noise.close()
+
+
+def _sensor_stage(displays, dt: float):
+    """(Phi_s, G_s, C_s, D_s): every display's sensor dynamics side by side, discretised exactly for a display held
+    over the tick (a display without one passes through); None when no display has any."""
+    if all(d.sensor is None for d in displays):
+        return None
+    parts = [scipy.signal.tf2ss(*d.sensor) if d.sensor is not None else None for d in displays]
+    n_s = sum(f[0].shape[0] for f in parts if f is not None)
+    ny = len(displays)
+    A, B, C, D = np.zeros((n_s, n_s)), np.zeros((n_s, ny)), np.zeros((ny, n_s)), np.eye(ny)
+    at = 0
+    for i, f in enumerate(parts):
+        if f is None:
+            continue
+        A_f, B_f, C_f, D_f = f
+        q = A_f.shape[0]
+        A[at:at + q, at:at + q], B[at:at + q, i], C[i, at:at + q], D[i, i] = A_f, B_f[:, 0], C_f[0], D_f[0, 0]
+        at += q
+    step = zoh(A, B, dt)
+    return step.Phi, step.G_late, C, D
 
 
 def design(plant: DesignPlant, params: OcmParameters, dt: float) -> OcmPilot:
@@ -169,5 +225,5 @@ def design(plant: DesignPlant, params: OcmParameters, dt: float) -> OcmPilot:
     if tuple(params.controls) != plant.controls:
         raise ConfigError(f"OCM controls {list(params.controls)} must be the task's controls {list(plant.controls)}, "
                           "in order")
-    solution = solve(plant.model, plant.noise_intensity, params)
+    solution = solve(plant.model, plant.noise_intensity, params, tick_s=dt)
     return OcmPilot(solution, dt, plant.display_offsets([d.name for d in params.displays]))

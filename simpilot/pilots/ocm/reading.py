@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ...config import Section, did_you_mean, label
+from pathlib import Path
+
+from ...config import Section, did_you_mean, label, read_toml
 from ...errors import ConfigError
 from ...signals import refuse_repeats
 from ..context import PilotContext
@@ -17,13 +19,14 @@ ATTENTION_UNITS = ("indicator", "variable")
 
 def read_parameters(sec: Section, context: PilotContext, variant: str | None = None) -> OcmParameters:
     """The entries of ``[pilots.ocm]`` for the task's displays and controls (the others checked, then left
-    out); cost weights are 1 / limit^2; the attention fractions of ``[pilots.ocm.attention]`` sum to 1 (a
+    out); cost weights are 1 / limit^2 (on displays, and on the outputs of ``[[pilots.ocm.costs]]``); the attention fractions of ``[pilots.ocm.attention]`` sum to 1 (a
     group whose displays the task leaves out keeps its share: attention spent elsewhere, as Table 4.1's
     airspeed cross-check); ``[pilots.ocm.conventions]`` chooses the noise normalisations and how attention
     is counted (README, "OCM conventions"). `variant` names a ``[pilots.ocm.variants.NAME]`` table whose
     entries change the parameters (extra cue displays, thresholds); every variant is checked."""
     sec.accept("source")  # documentation
     attention, display_secs, control_secs = sec.section("attention"), sec.sections("displays"), sec.sections("controls")
+    cost_secs = sec.sections("costs")  # cost variables that are not displays: name, limit
     sec_variants = sec.section("variants", default_empty=True)
     delay_s = sec.number("delay_s", positive=True)
     observation_db, motor_db = sec.number("observation_noise_ratio_db"), sec.number("motor_noise_ratio_db")
@@ -50,6 +53,7 @@ def read_parameters(sec: Section, context: PilotContext, variant: str | None = N
     for d in display_secs:
         name, group = d.name("name"), d.name("attention_group")
         threshold = d.number("threshold", 0.0, nonnegative=True)
+        cue_delay_s = d.number("cue_delay_s", 0.0, nonnegative=True)
         limit = d.number("limit", positive=True) if d.has("limit") else None
         d.refuse_unknown()
         if name not in context.displays:
@@ -58,9 +62,15 @@ def read_parameters(sec: Section, context: PilotContext, variant: str | None = N
             raise ConfigError(f"{d.where}: attention group {group!r} has no fraction in {attention.where}"
                               f"{did_you_mean(group, fractions)}")
         groups.setdefault(group, []).append(name)
-        displays.append(Display(name, "visual", fractions[group], threshold))
+        displays.append(Display(name, "visual", fractions[group], threshold, cue_delay_s))
         if limit is not None:
             weights[name] = 1.0 / limit ** 2
+    for c in cost_secs:
+        name = c.name("name")
+        if name in weights or name in [d.name("name") for d in display_secs if d.has("limit")]:
+            raise ConfigError(f"{c.where}: {name!r} has a limit as a display already")
+        weights[name] = 1.0 / c.number("limit", positive=True) ** 2
+        c.refuse_unknown()
     _refuse_missing([d.name for d in displays], context.displays, "display", sec)
     if attention_unit == "variable":
         size = {name: len(names) for names in groups.values() for name in names}
@@ -83,7 +93,14 @@ def read_parameters(sec: Section, context: PilotContext, variant: str | None = N
         motor_noise_ratio=db_to_ratio(motor_db),
         conventions=conventions,
     )
-    variants = {name: apply_variant(params, sec_variants.section(name)) for name in sec_variants.data}
+    variants: dict[str, OcmParameters] = {}
+    for name in sec_variants.data:  # a variant may start from one defined before it (`base`)
+        var = sec_variants.section(name)
+        base = var.string("base", "")
+        if base and base not in variants:
+            raise ConfigError(f"{var.where}: base variant {base!r} is not defined before it"
+                              f"{did_you_mean(base, variants)}")
+        variants[name] = apply_variant(variants[base] if base else params, var)
     if variant is not None:
         if variant not in variants:
             raise ConfigError(f"unknown OCM variant {variant!r}; known: {', '.join(map(label, variants)) or 'none'}"
@@ -103,21 +120,58 @@ def _refuse_missing(given: list[str], needed: tuple[str, ...], what: str, sec: S
                           f"{', '.join(map(repr, missing))}")
 
 
+def sensors() -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
+    """The sensory dynamics of `vestibular.toml`: name -> (numerator, denominator) in s."""
+    root, _ = read_toml(Path(__file__).with_name("vestibular.toml"))
+    out = {}
+    for name in root.data:
+        sec = root.section(name)
+        sec.accept("source")
+        out[name] = (tuple(sec.numbers("numerator")), tuple(sec.numbers("denominator")))
+        sec.refuse_unknown()
+    return out
+
+
+def _sensor(name: str, where: str):
+    known = sensors()
+    if name not in known:
+        raise ConfigError(f"{where}: unknown sensor {name!r}{did_you_mean(name, known)}; known: {', '.join(known)}")
+    return known[name]
+
+
 def apply_variant(params: OcmParameters, var: Section) -> OcmParameters:
-    """Extra cue displays (``[[cues]]``: name, modality, threshold; attention 1 each: no sharing
-    outside the visual modality) and visual thresholds (``thresholds = {display = value}``)."""
+    """Extra cue displays (``[[cues]]``: name, modality, threshold, cue_delay_s, sensor; attention 1 each: no
+    sharing outside the visual modality), visual thresholds (``thresholds = {display = value}``), delay added to
+    every cue of a modality (``added_cue_delay_s = {modality = s}``, seed 001's added visual delay) and sensory
+    dynamics (``sensors = {display = NAME}``, `vestibular.toml`)."""
+    var.accept("base")  # read by the caller
     displays = list(params.displays)
     cues, thresholds = var.sections("cues"), var.section("thresholds", default_empty=True)
+    added = var.section("added_cue_delay_s", default_empty=True).numbers_except(())
+    sensor_table = var.section("sensors", default_empty=True)
+    sensor_table.accept(*sensor_table.data)
     var.refuse_unknown(children=False)
     th = thresholds.numbers_except(())
     bad = [n for n in th if n not in {d.name for d in displays}]
     if bad:
         raise ConfigError(f"{var.where}: thresholds for unknown displays {bad}")
-    displays = [Display(d.name, d.modality, d.attention, th.get(d.name, d.threshold)) for d in displays]
+    displays = [replace(d, threshold=th.get(d.name, d.threshold)) for d in displays]
     for cue in cues:
         modality = cue.string("modality")
         if modality == "visual":
             raise ConfigError(f"{cue.where}: extra cues must come from another modality than 'visual'")
-        displays.append(Display(cue.name("name"), modality, 1.0, cue.number("threshold", 0.0, nonnegative=True)))
+        sensor = _sensor(cue.string("sensor"), cue.where) if cue.has("sensor") else None
+        displays.append(Display(cue.name("name"), modality, 1.0, cue.number("threshold", 0.0, nonnegative=True),
+                                cue.number("cue_delay_s", 0.0, nonnegative=True), sensor))
         cue.refuse_unknown()
+    modalities = {d.modality for d in displays}
+    if any(m not in modalities or v < 0 for m, v in added.items()):
+        raise ConfigError(f"{var.where}.added_cue_delay_s: delays must be >= 0 and name modalities of the displays "
+                          f"({', '.join(sorted(modalities))}), not {sorted(added)}")
+    displays = [replace(d, cue_delay_s=d.cue_delay_s + added.get(d.modality, 0.0)) for d in displays]
+    unknown = [n for n in sensor_table.data if n not in {d.name for d in displays}]
+    if unknown:
+        raise ConfigError(f"{sensor_table.where}: sensors for unknown displays {unknown}")
+    displays = [replace(d, sensor=_sensor(sensor_table.string(d.name), sensor_table.where)) if d.name in sensor_table.data
+                else d for d in displays]
     return params.replace(displays=tuple(displays))

@@ -9,6 +9,14 @@ System x' = A x + B u + E w (w white, intensity W), displays y = C x + D u.
   root-found so that diag T_N equals the required motor time constants.
 * Motor: T_N u' + u = u_c + v_u, v_u white with V_u,j = pi rho_m sigma_uj^2 (or sigma_ucj^2 of the
   commanded control, `Conventions.motor_noise_variance`).
+* Cue delays (seed 001 Sec. II): display i is generated d_i late (simulator cueing). The common part
+  d_0 (min d_i, or its whole ticks of the loop's dt when a loop realises the model) joins the pilot's
+  delay, tau = tau_pilot + d_0, exactly; each increment d_i - d_0 is a first-order Pade section
+  (1 - s a)/(1 + s a), a = (d_i - d_0)/2 (sections of <= 0.1 s, `plant.pade_cascade`) augmenting the
+  system, "Pade approximations ... for different incremental delays in various cue generation paths".
+  The perceived display is that section's output.
+* Sensory dynamics (seed 001 Fig 2, optional): a display's `sensor` transfer function (the vestibular
+  canals' or otoliths') filters it before the delays, its states augmenting the system as well.
 * Perception: y_p(t) = y(t - tau) + v_y(t - tau), V_y,i = pi (rho_0 / f_i) sigma_yi^2 / N_i^2 (the pi
   factor per `Conventions.observation_noise_factor`),
   N_i = erfc(a_i / (sqrt 2 sigma_yi)) (threshold describing function, seed 001 eq. 2.6-2.8);
@@ -27,15 +35,18 @@ System x' = A x + B u + E w (w white, intensity W), displays y = C x + D u.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
+import scipy.signal
 from scipy import optimize
 from scipy.special import erfc
 
 from ...errors import NumericalError
 from ...linear.statespace import StateSpace, noise_covariance
+from ...plant import pade_cascade
+from ...signals import Signal
 
 #: threshold describing functions are floored here so an unused display stays finite
 MIN_THRESHOLD_GAIN = 1e-4
@@ -53,6 +64,11 @@ class Display:
     modality: str
     attention: float
     threshold: float
+    cue_delay_s: float = 0.0  # the simulator's delay in generating this cue (beyond it, the pilot's own)
+    sensor: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # sensory dynamics (num, den in s)
+
+#: the suffixes of a display's twins in the OCM's augmented model: sensed (sensor dynamics), then delayed
+SENSED_SUFFIX, CUE_SUFFIX = "@sensed", "@cue"
 
 
 #: the normalisations of the noise intensities that OCM sources use (README, "OCM conventions")
@@ -92,8 +108,6 @@ class OcmParameters:
     conventions: Conventions = Conventions()
 
     def replace(self, **changes) -> "OcmParameters":
-        from dataclasses import replace
-
         return replace(self, **changes)
 
 
@@ -120,6 +134,8 @@ class OcmSolution:
     X: np.ndarray  # covariance of chi
     threshold_gains: np.ndarray
     iterations: int  # evaluations of the noise fixed-point map (iterations, then any root-finder calls)
+    delay_s: float  # tau: the pilot's delay plus the displays' common cue delay
+    cue_increments_s: np.ndarray  # each display's cue delay beyond the common one (Pade in the model)
 
     @property
     def n_x(self) -> int:
@@ -130,6 +146,7 @@ class OcmSolution:
         m = self.model
         C_all = np.hstack([m.C, m.D])
         out = dict(zip(m.output_names, np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", C_all, self.X, C_all), 0))))
+        out = {k: v for k, v in out.items() if not k.endswith((CUE_SUFFIX, SENSED_SUFFIX))}
         out.update(zip(m.state_names, np.sqrt(np.diag(self.X)[: self.n_x])))
         out.update(zip(m.input_names, np.sqrt(np.diag(self.X)[self.n_x:])))
         return out
@@ -140,10 +157,11 @@ class OcmSolution:
         j = sum(q * rms[n] ** 2 for n, q in self.params.output_weights.items())
         return j + sum(r * rms[n] ** 2 for n, r in zip(self.params.controls, self.params.control_weights))
 
-    def describing_function(self, omega_rad_s: np.ndarray) -> np.ndarray:
-        """Y_p(j omega): displays -> controls (n_omega, n_u, n_y), delay included.
+    def describing_function(self, omega_rad_s: np.ndarray, perceived: bool = False) -> np.ndarray:
+        """Y_p(j omega): displays -> controls (n_omega, n_u, n_y), delays (the cue increments exact) and sensor
+        dynamics included (`perceived`: from the displays as perceived, after their sensors and cue delays).
 
-        From the filter, predictor and gain: u_c = H_c(s) e^{-s tau} y, with
+        From the filter, predictor and gain: u_c = H_c(s) e^{-s tau} y_cue, with
         (I + Lbar [e^{A1 tau} F B1 e^{-s tau} + (sI - A1)^-1 (I - e^{A1 tau} e^{-s tau}) B1]) u_c
         = -Lbar e^{A1 tau} F K y_p, F = (sI - A1 + K C1)^-1, then u = (T_N s + I)^-1 u_c."""
         n = self.A1.shape[0]
@@ -153,17 +171,28 @@ class OcmSolution:
         out = []
         for w in np.atleast_1d(omega_rad_s):
             s = 1j * w
-            dl = np.exp(-s * self.params.delay_s)
+            dl = np.exp(-s * self.delay_s)
             F = np.linalg.inv(s * I_n - self.A1 + self.K @ self.C1)
             G = np.linalg.solve(s * I_n - self.A1, (I_n - Mt * dl) @ self.B1)
             lhs = np.eye(nu) + self.L @ (Mt @ F @ self.B1 * dl + G)
             Hc = np.linalg.solve(lhs, -self.L @ Mt @ F @ self.K)
             out.append(np.linalg.solve(self.T_N * s + np.eye(nu), Hc) * dl)
-        return np.array(out)
+        out = np.array(out)
+        return out if perceived else out * self._display_paths(np.atleast_1d(omega_rad_s))
+
+    def _display_paths(self, omega_rad_s: np.ndarray) -> np.ndarray:
+        """(n_omega, 1, n_y): each display's path to its perception, its sensor's transfer function (1 without
+        one) times its exact cue delay beyond the common one."""
+        s = 1j * omega_rad_s[:, None]
+        out = np.exp(-s * self.cue_increments_s[None, :]).astype(complex)
+        for i, d in enumerate(self.params.displays):
+            if d.sensor is not None:
+                out[:, i] *= np.polyval(d.sensor[0], s[:, 0]) / np.polyval(d.sensor[1], s[:, 0])
+        return out[:, None, :]
 
     def remnant_spectrum(self, omega_rad_s: np.ndarray) -> np.ndarray:
         """Open-loop control remnant: two-sided PSD matrix of u from v_y and v_u (n_omega, n_u, n_u)."""
-        Yp = self.describing_function(omega_rad_s)
+        Yp = self.describing_function(omega_rad_s, perceived=True)  # the observation noise enters as perceived
         nu = self.T_N.shape[0]
         out = []
         for w, Y in zip(np.atleast_1d(omega_rad_s), Yp):
@@ -171,6 +200,45 @@ class OcmSolution:
             S = Y @ self.V_y @ Y.conj().T + motor @ self.V_u @ motor.conj().T
             out.append(S)
         return np.array(out)
+
+
+def _filtered_output(model: StateSpace, output: str, name: str, filt: tuple) -> StateSpace:
+    """`model` with a SISO filter (A_f, B_f, C_f, D_f) driven by its output `output`, the filter's output added
+    as output `name` and its states appended (named NAME0, NAME1, ...)."""
+    A_f, B_f, C_f, D_f = (np.atleast_2d(np.asarray(x, float)) for x in filt)
+    k = model.output_index([output])[0]
+    n, q = model.A.shape[0], A_f.shape[0]
+    c, d = model.C[k:k + 1], model.D[k:k + 1]
+    A = np.block([[model.A, np.zeros((n, q))], [B_f @ c, A_f]])
+    B = np.vstack([model.B, B_f @ d])
+    E = np.vstack([model.E, np.zeros((q, model.E.shape[1]))])
+    C = np.vstack([np.hstack([model.C, np.zeros((model.C.shape[0], q))]), np.hstack([D_f @ c, C_f])])
+    D = np.vstack([model.D, D_f @ d])
+    unit = model.outputs[k].unit
+    return StateSpace(A, B, C, D, E, model.states + tuple(Signal(f"{name}{j}", unit) for j in range(q)), model.inputs,
+                      model.outputs + (Signal(name, unit),), model.noises)
+
+
+def perceived_model(model: StateSpace, displays: tuple[Display, ...], tick_s: float | None = None
+                    ) -> tuple[StateSpace, list[str], float, np.ndarray]:
+    """(model with each display's sensor dynamics, then a Pade section for each cue delay beyond the common one;
+    the names of the displays as perceived; the common cue delay d_0; each display's increment) (module
+    docstring); with `tick_s`, d_0 is the whole ticks of the least cue delay."""
+    delays = np.array([d.cue_delay_s for d in displays])
+    d0 = float(delays.min()) if len(delays) else 0.0
+    if tick_s:
+        d0 = float(np.floor(d0 / tick_s + 1e-9) * tick_s)
+    inc = np.where(delays - d0 > 1e-12, delays - d0, 0.0)
+    perceived = [d.name for d in displays]
+    for i, d in enumerate(displays):
+        if d.sensor is not None:
+            model = _filtered_output(model, perceived[i], d.name + SENSED_SUFFIX, scipy.signal.tf2ss(*d.sensor))
+            perceived[i] = d.name + SENSED_SUFFIX
+        if inc[i]:
+            A_p, B_p, C_p, D_p = pade_cascade(inc[i], 1)
+            model = _filtered_output(model, perceived[i], d.name + CUE_SUFFIX, (A_p, B_p, C_p, D_p))
+            perceived[i] = d.name + CUE_SUFFIX
+    return model, perceived, d0, inc
 
 
 def _augment(model: StateSpace, T_N: np.ndarray, display_idx: list[int]):
@@ -230,9 +298,10 @@ def solve_control(model: StateSpace, params: OcmParameters) -> tuple[np.ndarray,
 
 
 def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float = 1e-6, max_iter: int = 200,
-          damping: float = 0.5) -> OcmSolution:
+          damping: float = 0.5, tick_s: float | None = None) -> OcmSolution:
     """Solve the steady-state OCM for the system `model` driven by white noise of intensity W
-    (its E columns); raises OcmError naming the cause when it cannot."""
+    (its E columns); raises OcmError naming the cause when it cannot. `tick_s`: the dt of the loop that
+    will realise it (the common cue delay is then whole ticks, `perceived_model`)."""
     if not params.displays:
         raise OcmError("the OCM needs at least one display")
     if max_iter < 1:
@@ -241,6 +310,7 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     for name in list(params.output_weights) + disp_names:
         if name not in model.output_names:
             raise OcmError(f"OCM display or cost variable {name!r} is not an output of the design plant")
+    model, disp_names, cue_delay_s, increments = perceived_model(model, params.displays, tick_s)
     n, m = model.B.shape
     L_star, T_N, g = solve_control(model, params)
     didx = model.output_index(disp_names)
@@ -249,7 +319,7 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     Acl = A1 - B1 @ Lbar
     if np.max(np.linalg.eigvals(Acl).real) >= 0:
         raise OcmError("the optimal control loop is not stable")
-    tau = params.delay_s
+    tau = params.delay_s + cue_delay_s
     Mt = scipy.linalg.expm(A1 * tau)
     W = np.atleast_2d(W)
     conv = params.conventions
@@ -319,7 +389,7 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     V_y, V_u = np.diag(np.exp(log_v[:len(didx)])), np.diag(np.exp(log_v[len(didx):]))
     X, K, X_hat = covariance(V_y, V_u)
     _, _, N = intensities(X, X_hat)
-    return OcmSolution(params, model, A1, B1, C1, Mt, Lbar, T_N, g, K, V_y, V_u, X, N, it)
+    return OcmSolution(params, model, A1, B1, C1, Mt, Lbar, T_N, g, K, V_y, V_u, X, N, it, tau, increments)
 
 
 def optimal_attention(model: StateSpace, W: np.ndarray, params: OcmParameters, groups: dict[str, list[str]],
@@ -334,8 +404,7 @@ def optimal_attention(model: StateSpace, W: np.ndarray, params: OcmParameters, g
 
     def with_fractions(f):
         lookup = {d: f[i] * shares.get(d, 1.0) for i, g in enumerate(names) for d in groups[g]}
-        displays = tuple(Display(d.name, d.modality, lookup.get(d.name, d.attention), d.threshold)
-                         for d in params.displays)
+        displays = tuple(replace(d, attention=lookup.get(d.name, d.attention)) for d in params.displays)
         return params.replace(displays=displays)
 
     def fractions(z):
