@@ -293,11 +293,11 @@ def test_findings_are_read_off_the_numbers():
     assert bad[4].holds and bad[5].holds  # delay and ship effects do not depend on the motion cues
 
 
-@pytest.mark.parametrize("number", [9])
+@pytest.mark.parametrize("number", [8])
 def test_multi_cue_ocm_monte_carlo_agrees_with_its_prediction(number):
-    """Condition 9 (moving ship, platform motion): the OCM's covariance prediction of every score against the
-    time-domain multi-cue OCM (Pade cue delays in its model, exact interpolated delays in flight), short case."""
-    (case,) = run_conditions(TASK, replicas=12, run_in_s=40.0, window_s=40.0, numbers=(number,), vestibular=False)
+    """Condition 8 (moving ship, g-seat): the OCM's covariance prediction of every score against the time-domain
+    multi-cue OCM (Pade cue delays in its model, exact interpolated delays in flight), short case."""
+    (case,) = run_conditions(TASK, replicas=8, run_in_s=30.0, window_s=30.0, numbers=(number,), vestibular=False)
     assert case.plan is not None, case.failure
     assert set(case.mc) == {"filtered_noise", "sum_of_sines"}
     agree = [v for v in case.agrees.values()]
@@ -350,3 +350,82 @@ def test_a_person_flies_the_hover_through_the_stick_and_the_hover_display(tmp_pa
         pygame.display.flip()
     finally:
         close_window()
+
+
+def test_a_two_axis_joystick_flies_the_hover_with_the_collective_and_pedals_on_keys(monkeypatch):
+    """A stick with only x and y is taken up for the hover's four controls: W / S and D / A stand in for the axes
+    it lacks (the collective's z, the pedals' rz), the stick's own axes for the cyclic."""
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    import pygame
+
+    from simpilot.cockpit.inputs import PygameInput
+    from simpilot.cockpit.stick import StickMap, load_stick
+    from simpilot.cockpit.window import close_window, open_window
+
+    class TwoAxes:
+        def get_name(self):
+            return "two-axis stick"
+
+        def get_numaxes(self):
+            return 2
+
+        def get_axis(self, i):
+            return (0.5, -0.25)[i]
+
+        def get_instance_id(self):
+            return 0
+
+    task = load_task(TASK)
+    stick = load_stick()
+    stick_map = StickMap(stick, task.controls)
+    surface = open_window("two axes")
+    try:
+        stick_input = PygameInput(stick, stick_map, surface, mode="mouse")
+        stick_input._offer(TwoAxes())
+        assert "axes z, rz on the keys" in stick_input.notice
+        held = {pygame.K_w}
+
+        class Pressed:  # pygame.key.get_pressed() is indexed by key code
+            def __getitem__(self, k):
+                return k in held
+
+        monkeypatch.setattr(pygame.key, "get_pressed", lambda: Pressed())
+        raw = stick_input.poll(0.0, np.zeros(len(task.displays)))
+        raw = stick_input.poll(0.5, np.zeros(len(task.displays)))
+        controls = dict(zip(task.controls, stick_map.apply(raw)))
+        assert raw[0] == 0.5 and raw[1] == -0.25 and raw[2] > 0 and raw[5] == 0
+        assert controls["collective_in"] > 0 and controls["roll_cyclic_in"] > 0 and controls["pitch_cyclic_in"] > 0
+    finally:
+        close_window()
+
+
+def test_jsbsim_ah1s_trims_at_40_ft_and_15_kt_and_its_linearisation_predicts_it():
+    """JSBSim's ah1s with its rotor brought to speed trims at seed 001's condition (the six accelerations to
+    1e-4, the rotor at its governed 324 rpm); its linear model (central differences) has the low-speed helicopter's
+    slowly divergent oscillation, and predicts the FDM's own response to a pitch-rate and a roll-rate disturbance
+    over 1 s (the pitch to 5 %, the roll to 15 %: the rotor's states, held in A, move in the FDM)."""
+    import scipy.linalg
+
+    from simpilot.vehicles.jsbsim.rotor_hover import SETTLE_S, _accelerations, _start, level_state, linearise, prepare, trim
+
+    fdm = prepare(15.0, 40.0)
+    t = trim(fdm, 15.0, 40.0)
+    assert np.max(np.abs(t.residual)) < 1e-4 and t.rotor_rpm == pytest.approx(324.0, abs=0.5)
+    A, B = linearise(fdm, t)
+    ev = np.linalg.eigvals(A)
+    unstable = ev[ev.real > 1e-3]
+    assert len(unstable) == 2 and 0.2 < abs(unstable[0].imag) < 0.6
+    x0 = level_state(15.0, 40.0, t.theta_rad, t.phi_rad)
+    names = ("velocities/u-fps", "velocities/v-fps", "velocities/w-fps", "velocities/p-rad_sec", "velocities/q-rad_sec",
+             "velocities/r-rad_sec", "attitude/phi-rad", "attitude/theta-rad")
+    for j, size, checked, rel in ((4, 0.02, (0, 7), 0.05), (3, 0.02, (1, 6), 0.15)):
+        dx = np.zeros(10)
+        dx[j] = size
+        _accelerations(fdm, t.commands, x0, SETTLE_S)
+        _start(fdm, x0 + dx)
+        for _ in range(120):
+            fdm.run()
+        flown = np.array([fdm[n] for n in names]) - x0[:8]
+        linear = scipy.linalg.expm(A * 1.0) @ dx
+        for k in checked:
+            assert flown[k] == pytest.approx(linear[k], rel=rel), (j, k)

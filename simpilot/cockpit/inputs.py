@@ -13,7 +13,7 @@ import numpy as np
 import pygame
 
 from ..errors import ConfigError
-from .stick import INPUTS, StickConfig, StickMap
+from .stick import AXIS_NAMES, INPUTS, StickConfig, StickMap
 from .virtual import VirtualJoystick
 from .window import ends_run
 
@@ -30,8 +30,9 @@ class PygameInput:
     one plugged in while flying is taken up, one pulled out hands over to the mouse), else the mouse (its
     offset from the window's centre, `travel_px` being full travel, while the pointer is in the window)
     plus the keys (`KEY_PAIRS`: the arrows, Up pushes and Down pulls; W / S a lever; D / A pedals; an axis
-    ramps at `rate_per_s` while held and returns at `return_per_s`). `virtual` is plugged in as a joystick
-    is, and `paced=False` lets it fly unpaced."""
+    ramps at `rate_per_s` while held and returns at `return_per_s`; they also stand in for the axes of
+    `KEY_AXES` a joystick lacks). `virtual` is plugged in as a joystick is, and `paced=False` lets it fly
+    unpaced."""
 
     def __init__(self, config: StickConfig, stick_map: StickMap, window: pygame.Surface, *, mode: str = "auto",
                  virtual: VirtualJoystick | None = None, paced: bool = True):
@@ -78,10 +79,14 @@ class PygameInput:
         name = device.get_name()
         if self.config.device and self.config.device not in name:
             return
-        if device.get_numaxes() < self.stick_map.n_axes:
-            self.notice = f"{name}: {device.get_numaxes()} axes, the stick map reads {self.stick_map.n_axes}; ignored"
+        have = device.get_numaxes()
+        missing = [i for i in range(have, self.stick_map.n_axes) if i in self.stick_map.axes]
+        if any(i not in KEY_AXES for i in missing):
+            self.notice = f"{name}: {have} axes, the stick map reads {self.stick_map.n_axes}; ignored"
             return
         self.plug(device)
+        if missing:  # the keys stand in for the axes the device lacks (a collective on W / S)
+            self.notice += f" (axes {', '.join(AXIS_NAMES[i] for i in missing)} on the keys)"
 
     def plug(self, device) -> None:
         """Fly with `device` (a pygame joystick or a `VirtualJoystick`) from the next poll."""
@@ -112,11 +117,20 @@ class PygameInput:
         self._events()
         n = self.stick_map.n_axes
         device = self._joystick
+        keys = self._key_axes(t_s)
         if device is not None:
             if isinstance(device, VirtualJoystick):
                 device.update(t_s, displays)
-            return np.array([device.get_axis(i) for i in range(n)])
-        raw = np.zeros(max(n, max(KEY_AXES) + 1))
+            have = device.get_numaxes()
+            return np.array([device.get_axis(i) if i < have else keys[i] for i in range(n)])
+        raw = keys
+        if pygame.mouse.get_focused():
+            raw[:2] += (np.array(pygame.mouse.get_pos(), dtype=float) - self._centre) / self.config.mouse_travel_px
+        return np.clip(raw[:n], -1.0, 1.0)
+
+    def _key_axes(self, t_s: float) -> np.ndarray:
+        """The raw axes the keys drive (`KEY_PAIRS`), the others 0."""
+        raw = np.zeros(max(self.stick_map.n_axes, max(KEY_AXES) + 1))
         dt, self._last_t = t_s - self._last_t, t_s
         pressed = pygame.key.get_pressed()
         held = np.array([pressed[plus] - pressed[minus] for plus, minus in KEY_PAIRS])
@@ -124,9 +138,7 @@ class PygameInput:
         self._keys = np.clip(np.where(held != 0, self._keys + held * self.config.key_rate_per_s * dt,
                                       self._keys - returning), -1.0, 1.0)
         raw[list(KEY_AXES)] = self._keys
-        if pygame.mouse.get_focused():
-            raw[:2] += (np.array(pygame.mouse.get_pos(), dtype=float) - self._centre) / self.config.mouse_travel_px
-        return np.clip(raw[:n], -1.0, 1.0)
+        return raw
 
     def close(self) -> None:
         """The run's part: a virtual stick's pilot is closed (a next run resets it); the device stays plugged."""

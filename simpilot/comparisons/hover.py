@@ -421,6 +421,31 @@ def write_outputs(cases: list[Case], out: Path) -> list[Path]:
     return written
 
 
+def ah1s_section(seed_vehicle: Path) -> list[str]:
+    """JSBSim's ah1s at the condition (`vehicles.jsbsim.rotor_hover`): its trim and its modes beside those of the
+    seed's model (the airframe, rotor and SAS of Appendix A), the slowest first."""
+    from ..linear.model_file import load_model_file
+    from ..vehicles.jsbsim.rotor_hover import COMMANDS, linearise, prepare, trim
+
+    md = ["", "## JSBSim's ah1s at 40 ft and 15 kt, beside the seed's model (not flown: aircraft/huey_cobra_hover.toml)", ""]
+    try:
+        fdm = prepare(15.0, 40.0)
+        t = trim(fdm, 15.0, 40.0)
+        A, _ = linearise(fdm, t)
+    except SimpilotError as exc:
+        return md + [f"no trim: {exc}"]
+    md.append(f"Trim in {t.iterations} Newton iterations: " + ", ".join(f"{c.split('/')[1]} {v:.4f}" for c, v in
+              zip(COMMANDS, t.commands)) + f", theta {np.degrees(t.theta_rad):.2f} deg, phi {np.degrees(t.phi_rad):.2f} "
+              f"deg, rotor {t.rotor_rpm:.1f} rpm, largest acceleration {np.max(np.abs(t.residual)):.1e}.")
+    ours = np.linalg.eigvals(load_model_file(seed_vehicle).model.A)
+    theirs = np.linalg.eigvals(A)
+    order = lambda ev: sorted(ev[np.abs(ev) > 1e-6], key=lambda z: -z.real)[:10]  # noqa: E731 (the free integrators out)
+    md += ["", "| | seed 001 Appendix A (29 states) | JSBSim ah1s (10 rigid-body states) |", "|---|---|---|"]
+    for i, (a, b) in enumerate(zip(order(ours), order(theirs))):
+        md.append(f"| {i + 1} | {a.real:+.4f} {a.imag:+.4f}j | {b.real:+.4f} {b.imag:+.4f}j |")
+    return md
+
+
 def _vestibular_table(cases: list[Case]) -> list[str]:
     """The platform conditions with and without the vestibular model (predicted rms, relative change)."""
     plain = {c.condition.number: c for c in cases if not c.condition.vestibular}
@@ -493,4 +518,8 @@ def _figures(cases: list[Case], plt, path: Path) -> None:
 def report(out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:
     from ..data import resolve
 
-    return write_outputs(run_conditions(Path(task_path or resolve(Path("tasks") / "ah1_hover.toml"))), out)
+    path = Path(task_path or resolve(Path("tasks") / "ah1_hover.toml"))
+    written = write_outputs(run_conditions(path), out)
+    with open(out / "hover.md", "a") as f:
+        f.write("\n".join(ah1s_section(load_task(path).vehicle_path)) + "\n")
+    return written

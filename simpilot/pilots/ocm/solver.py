@@ -146,8 +146,8 @@ class OcmSolution:
         m = self.model
         C_all = np.hstack([m.C, m.D])
         out = dict(zip(m.output_names, np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", C_all, self.X, C_all), 0))))
-        out = {k: v for k, v in out.items() if not k.endswith((CUE_SUFFIX, SENSED_SUFFIX))}
         out.update(zip(m.state_names, np.sqrt(np.diag(self.X)[: self.n_x])))
+        out = {k: v for k, v in out.items() if CUE_SUFFIX not in k and SENSED_SUFFIX not in k}  # the model's own
         out.update(zip(m.input_names, np.sqrt(np.diag(self.X)[self.n_x:])))
         return out
 
