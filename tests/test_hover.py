@@ -287,10 +287,10 @@ def test_findings_are_read_off_the_numbers():
         return cases
 
     good = findings(build(0.8))
-    assert len(good) == 6 and all(f.holds and f.simulated_holds for f in good)
+    assert len(good) == 8 and all(f.holds and f.simulated_holds for f in good)
     bad = findings(build(1.1))
-    assert not bad[0].holds and not bad[3].holds
-    assert bad[4].holds and bad[5].holds  # delay and ship effects do not depend on the motion cues
+    assert not bad[0].holds and not bad[3].holds and not bad[4].holds and not bad[5].holds
+    assert bad[6].holds and bad[7].holds  # delay and ship effects do not depend on the motion cues
 
 
 @pytest.mark.parametrize("number", [8])
@@ -429,3 +429,27 @@ def test_jsbsim_ah1s_trims_at_40_ft_and_15_kt_and_its_linearisation_predicts_it(
         linear = scipy.linalg.expm(A * 1.0) @ dx
         for k in checked:
             assert flown[k] == pytest.approx(linear[k], rel=rel), (j, k)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('base = "platform"\nadded_cue_delay_s', 'base = "platfrom"\nadded_cue_delay_s', r"base variant 'platfrom' is not "
+         r"defined before it; did you mean 'platform'\?"),
+        ('sensors = { a_x_platform_ft_s2 = "otolith"', 'sensors = { a_x_platform_ft_s2 = "otolit"',
+         r"unknown sensor 'otolit'; did you mean 'otolith'\?"),
+        ('added_cue_delay_s = { visual = 0.058 }', 'added_cue_delay_s = { visul = 0.058 }', "name modalities of the displays"),
+        ("cue_delay_s = 0.062", "cue_delay_s = -0.062", "cue_delay_s' = -0.062 must be >= 0"),
+        ('[[pilots.ocm.costs]]\nname = "h_ft"', '[[pilots.ocm.costs]]\nname = "x_ft"', "'x_ft' has a limit as a display"),
+    ],
+)
+def test_bad_cue_entries_get_one_clear_message(tmp_path, old, new, message):
+    import shutil
+
+    for f in ("ah1_hover.toml", "hover_ship_still.toml", "hover_ship_moving.toml"):
+        shutil.copy(ROOT / "tasks" / f, tmp_path / f)
+    text = (tmp_path / "ah1_hover.toml").read_text()
+    assert old in text
+    (tmp_path / "ah1_hover.toml").write_text(text.replace(old, new, 1).replace("../aircraft/", f"{ROOT}/aircraft/"))
+    with pytest.raises(ConfigError, match=message):
+        load_task(tmp_path / "ah1_hover.toml", variant="vestibular_c12").make_pilot("ocm")

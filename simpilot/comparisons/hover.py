@@ -15,7 +15,7 @@ predictions and on the Monte Carlo means:
 * no delay-motion interaction: the motion effect on rail-rail error (fixed minus platform) is the same at both
   delays, to within INTERACTION_FRACTION of its mean;
 * attitudes (Fig 4, averaged over delay and ship motion): g-seat only a very slight effect, platform lower
-  rms attitudes, more so for roll than pitch (relative reduction);
+  rms attitudes, more so for roll than pitch (both in degrees and relative to each attitude's rms);
 * visual delay increases every measure (errors, states, controls), in every condition pair;
 * ship motion increases the errors, the attitudes and the controls (the model's prediction; Fig 5).
 
@@ -142,7 +142,8 @@ def run_conditions(
     """Every condition (or those numbered; with the vestibular option's too) designed, then flown with filtered
     noise and, with the ship moving, with the experiment's sines, on the current executor."""
     ex = executors.current()
-    conds = [c for c in conditions(load_task(path)) if (numbers is None or c.number in numbers) and (vestibular or not c.vestibular)]
+    conds = [c for c in conditions(load_task(path))
+             if (numbers is None or c.number in numbers) and (vestibular or not c.vestibular)]
     jobs = [executors.Job(design_case, None, (path, c, run_in_s, window_s), label=c.variant) for c in conds]
     cases = ex.run(jobs, "designs", unit="designs")
     mc_jobs, owners = [], []
@@ -233,27 +234,32 @@ def findings(cases: list[Case]) -> list[Finding]:
 
     both("no delay-motion interaction in rail-rail error (Fig 3)", interaction)
 
+    def attitude_means(get):
+        return {s: [_mean(cases, get(s), motion=mo) for mo in MOTIONS] for s in ATTITUDES}
+
     def attitudes(get):
-        red = {}
-        parts = []
-        for s in ATTITUDES:
-            m = [_mean(cases, get(s), motion=mo) for mo in MOTIONS]
-            red[s] = (1 - m[1] / m[0], 1 - m[2] / m[0])
-            parts.append(
-                f"{s}: FB {m[0]:.3g}, G {m[1]:.3g} ({-100 * red[s][0]:+.1f} %), MB {m[2]:.3g} ({-100 * red[s][1]:+.1f} %)"
-            )
-        ok = (
-            all(abs(r[0]) < SLIGHT_FRACTION for r in red.values())
-            and all(r[1] > 0 for r in red.values())
-            and red["phi_deg"][1] > red["theta_deg"][1]
-        )
+        m = attitude_means(get)
+        parts = [f"{s}: FB {v[0]:.3g}, G {v[1]:.3g} ({100 * (v[1] / v[0] - 1):+.1f} %), MB {v[2]:.3g} "
+                 f"({100 * (v[2] / v[0] - 1):+.1f} %)" for s, v in m.items()]
+        ok = all(abs(1 - v[1] / v[0]) < SLIGHT_FRACTION and v[2] < v[0] for v in m.values())
         return ok, "; ".join(parts)
 
-    both(
-        f"Fig 4: g-seat only a very slight effect on attitudes (< {100 * SLIGHT_FRACTION:.0f} %), platform demonstrably "
-        "lower, roll more than pitch (mean over delay and ship)",
-        attitudes,
-    )
+    both(f"Fig 4: g-seat only a very slight effect on attitudes (< {100 * SLIGHT_FRACTION:.0f} %), platform motion "
+         "demonstrably lower (mean over delay and ship)", attitudes)
+
+    def roll_more(relative: bool):
+        def test(get):
+            m = attitude_means(get)
+            drop = {s: (v[0] - v[2]) / (v[0] if relative else 1.0) for s, v in m.items()}
+            unit = "" if relative else " deg"
+            scale = 100 if relative else 1
+            return drop["phi_deg"] > drop["theta_deg"], (
+                f"FB - MB roll {scale * drop['phi_deg']:.3g}{' %' if relative else unit}, "
+                f"pitch {scale * drop['theta_deg']:.3g}{' %' if relative else unit}")
+        return test
+
+    both("Fig 4: platform motion helps roll more than pitch, in degrees", roll_more(False))
+    both("Fig 4: platform motion helps roll more than pitch, relative to each attitude's fixed-base rms", roll_more(True))
 
     def paired(factor: str, scores):
         def test(get):

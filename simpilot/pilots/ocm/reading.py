@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
-
+from functools import cache
 from pathlib import Path
 
 from ...config import Section, did_you_mean, label, read_toml
@@ -19,9 +19,9 @@ ATTENTION_UNITS = ("indicator", "variable")
 
 def read_parameters(sec: Section, context: PilotContext, variant: str | None = None) -> OcmParameters:
     """The entries of ``[pilots.ocm]`` for the task's displays and controls (the others checked, then left
-    out); cost weights are 1 / limit^2 (on displays, and on the outputs of ``[[pilots.ocm.costs]]``); the attention fractions of ``[pilots.ocm.attention]`` sum to 1 (a
-    group whose displays the task leaves out keeps its share: attention spent elsewhere, as Table 4.1's
-    airspeed cross-check); ``[pilots.ocm.conventions]`` chooses the noise normalisations and how attention
+    out); cost weights are 1 / limit^2 (on displays, and on the outputs ``[[pilots.ocm.costs]]`` names); the
+    attention fractions of ``[pilots.ocm.attention]`` sum to 1 (a group whose displays the task leaves out
+    keeps its share: attention spent elsewhere, as Table 4.1's airspeed cross-check); ``[pilots.ocm.conventions]`` chooses the noise normalisations and how attention
     is counted (README, "OCM conventions"). `variant` names a ``[pilots.ocm.variants.NAME]`` table whose
     entries change the parameters (extra cue displays, thresholds); every variant is checked."""
     sec.accept("source")  # documentation
@@ -67,7 +67,7 @@ def read_parameters(sec: Section, context: PilotContext, variant: str | None = N
             weights[name] = 1.0 / limit ** 2
     for c in cost_secs:
         name = c.name("name")
-        if name in weights or name in [d.name("name") for d in display_secs if d.has("limit")]:
+        if name in weights:
             raise ConfigError(f"{c.where}: {name!r} has a limit as a display already")
         weights[name] = 1.0 / c.number("limit", positive=True) ** 2
         c.refuse_unknown()
@@ -120,6 +120,7 @@ def _refuse_missing(given: list[str], needed: tuple[str, ...], what: str, sec: S
                           f"{', '.join(map(repr, missing))}")
 
 
+@cache
 def sensors() -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
     """The sensory dynamics of `vestibular.toml`: name -> (numerator, denominator) in s."""
     root, _ = read_toml(Path(__file__).with_name("vestibular.toml"))
