@@ -338,6 +338,10 @@ def test_a_person_flies_the_hover_through_the_stick_and_the_hover_display(tmp_pa
     assert log.metadata["pilot"] == "person" and flight.frames >= 1
     for control in task.controls:
         assert np.max(np.abs(log[control])) > 0, control
+    from simpilot.cli import main  # the person's hover log replays into Rerun (no gunsight drawn)
+
+    assert main(["replay", str(flight.outcome.log_path), "--save", str(tmp_path / "hover.rrd")]) == 0
+    assert (tmp_path / "hover.rrd").stat().st_size > 0
     surface = open_window("hover display test")
     try:
         display = HoverDisplay(surface, task.hud, duration_s=10.0, run_in_s=2.0, device=lambda: "")

@@ -57,8 +57,10 @@ class Panels:
     def of(cls, scores: Sequence[str], controls: Sequence[str], disturbance: Sequence[str],
            available: Sequence[str] | None = None, frames: Sequence[str] = (), hud: HudSpec | None = None) -> Panels:
         """The errors are the scored signals that are not controls; every list keeps only what is
-        `available` (default: everything named), and the HUD is drawn only when its signals are."""
+        `available` (default: everything named), and the gunsight HUD is drawn only when its signals are (a hover
+        task's display is not drawn: its position errors and attitudes are in the panels)."""
         have = set(scores) | set(controls) | set(disturbance) if available is None else set(available)
+        hud = hud if isinstance(hud, HudSpec) else None
         kept_controls = tuple(n for n in controls if n in have)
         errors = tuple(n for n in scores if n in have and n not in kept_controls)
         drawn = hud if hud is not None and (available is None or set(hud.placement) <= have) else None
