@@ -1,5 +1,5 @@
 """Real time with a person's load: `simpilot fly` paced to the wall clock, logging on, the HUD drawn at
-60 Hz, for the linear F-14 task and the JSBSim pursuit.
+60 Hz, for the linear F-14 task and the JSBSim pursuit (and any task given: ah1_hover draws the hover display).
 
 The stick is the virtual joystick driven by the OCM (the input path a joystick takes), under SDL's dummy
 video driver (every pixel drawn in memory; a real screen adds the copy to it). Per task: lateness of
@@ -41,12 +41,12 @@ def draw_cost_ms(task, frames: int = 600) -> float:
     """Wall per HUD frame (draw and flip), alone."""
     import pygame
 
-    from simpilot.cockpit.hud import Hud
+    from simpilot.cockpit.hover_display import display_for
     from simpilot.cockpit.window import close_window, open_window
 
     surface = open_window("benchmark")
     try:
-        hud = Hud(surface, task.hud, duration_s=100.0, run_in_s=20.0, device=lambda: "virtual")
+        hud = display_for(task.hud)(surface, task.hud, duration_s=100.0, run_in_s=20.0, device=lambda: "virtual")
         t0 = time.perf_counter()
         for i in range(frames):
             hud.draw(task.hud.roles(np.full(len(task.hud.signals), np.sin(i / 30))), i / 60)

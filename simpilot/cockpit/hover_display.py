@@ -15,7 +15,7 @@ import numpy as np
 import pygame
 
 from .hud import BACKGROUND, HORIZON, RETICLE, TARGET, TEXT, Hud
-from .hud_spec import HoverSpec
+from .hud_spec import HoverSpec, HudSpec
 
 DECK = (170, 140, 100)
 #: attitude indicator: radius (px) and pixels per degree of pitch
@@ -90,3 +90,8 @@ class HoverDisplay(Hud):
             foot = c + down * np.clip(offset * PX_PER_DEG, -BALL_PX, BALL_PX)
             pygame.draw.line(self.surface, colour, foot - along * BALL_PX * 0.9, foot + along * BALL_PX * 0.9, 2)
         pygame.draw.line(self.surface, TEXT, c - (30, 0), c + (30, 0), 3)  # the aircraft's wings
+
+
+def display_for(spec: HudSpec | HoverSpec) -> type[Hud]:
+    """The display a task's ``[hud]`` asks for: the hover display, or the gunsight HUD."""
+    return HoverDisplay if isinstance(spec, HoverSpec) else Hud

@@ -17,7 +17,6 @@ from pathlib import Path
 
 from .. import progress
 from ..blocks import Pilot
-from ..cockpit.hud_spec import HoverSpec
 from ..cockpit.stick import StickConfig, StickMap, load_stick
 from ..cockpit.virtual import VirtualJoystick
 from ..data import resolve
@@ -76,8 +75,7 @@ def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pil
     """One flight of `task` in a window (see the module); `virtual_pilot` is the model pilot that drives a
     virtual joystick (`input_mode` "virtual"): one of the task's by name (default the OCM), or a block (e.g. an
     OCM of other parameters: a "person" with known ones); it may fly unpaced (`paced=False`)."""
-    from ..cockpit.hover_display import HoverDisplay
-    from ..cockpit.hud import Hud
+    from ..cockpit.hover_display import display_for
     from ..cockpit.inputs import PygameInput
     from ..cockpit.window import close_window, headless, open_window
 
@@ -100,8 +98,7 @@ def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pil
         prediction = _prediction(task, model if by_name else None)  # the task's own OCM
         person = PersonPilot(task.displays, stick_map, stick_input, task.dt_s)
         duration = task.duration_s if duration_s is None else duration_s
-        drawer = HoverDisplay if isinstance(task.hud, HoverSpec) else Hud
-        hud = drawer(surface, task.hud, duration_s=duration, run_in_s=task.run_in_s, device=lambda: stick_input.notice)
+        hud = display_for(task.hud)(surface, task.hud, duration_s=duration, run_in_s=task.run_in_s, device=lambda: stick_input.notice)
         if stick_map.unmapped:
             print(f"simpilot: no stick axis drives {', '.join(stick_map.unmapped)}: held at trim", file=sys.stderr)
         if paced and countdown_s:
