@@ -21,7 +21,7 @@ from .config import Section, did_you_mean, label, read_toml
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .disturbances import ShapingFilter, SinesDesign, design_sines, make_disturbance
 from .disturbances.sines import SPACINGS
-from .disturbances.sines_and_noise import SinesAndNoise
+from .disturbances.sines_and_noise import SineComponent, SinesAndNoise, sine_components
 from .errors import ConfigError
 from .linear.model_file import ModelFile, load_model_file
 from .pilots import PILOTS, make_pilot
@@ -102,6 +102,16 @@ class Task:
         return design_sines(self.shaping_filter, d.n_sines, d.period_s, d.band_power_fraction, d.spacing)
 
     @cached_property
+    def sine_components(self) -> tuple[SineComponent, ...]:
+        """A filter of several noises: each of `output`'s components with its sines (`sines_and_noise`)."""
+        d = self.disturbance
+        try:
+            return sine_components(self.shaping_filter, d.sines_outputs, d.n_sines, d.period_s,
+                                   d.band_power_fraction, d.spacing)
+        except ConfigError as exc:
+            raise ConfigError(f"{d.filter_path}: {exc}") from None
+
+    @cached_property
     def signals(self) -> SignalMap:
         vehicle, disturbance = self.make_vehicle(), self.make_disturbance()
         try:
@@ -130,13 +140,8 @@ class Task:
         return vehicle
 
     def make_disturbance(self) -> Disturbance:
-        d = self.disturbance
-        if d.kind == "sum_of_sines" and self.shaping_filter.n_noises > 1:
-            try:
-                return SinesAndNoise(self.shaping_filter, d.sines_outputs, d.n_sines, d.period_s,
-                                     d.band_power_fraction, self.dt_s, d.spacing)
-            except ConfigError as exc:
-                raise ConfigError(f"{d.filter_path}: {exc}") from None
+        if self.disturbance.kind == "sum_of_sines" and self.shaping_filter.n_noises > 1:
+            return SinesAndNoise(self.shaping_filter, self.sine_components, self.dt_s)
         sines = self.sines if self.disturbance.kind == "sum_of_sines" else None
         return make_disturbance(self.disturbance.kind, self.shaping_filter, sines, self.dt_s)
 

@@ -9,7 +9,6 @@ import numpy as np
 
 from ..config import read_toml
 from ..disturbances.sines import SinesDesign, crest_factor
-from ..disturbances.sines_and_noise import SinesAndNoise
 from ..errors import SimpilotError
 from ..linear.model_file import ModelFile, load_model_file, match_eigenvalues
 from ..pilots import PILOTS
@@ -120,12 +119,12 @@ def print_task(task: Task) -> None:
     if f.n_noises == 1:
         print_sines(task.sines)
     else:
-        mixed = SinesAndNoise(f, d.sines_outputs, d.n_sines, d.period_s, d.band_power_fraction, task.dt_s, d.spacing)
+        components = task.sine_components
         print(f"  {f.n_noises} independent noise inputs; flown as sines (kind sum_of_sines): "
-              f"{', '.join(mixed.designs) or 'none (their outputs are still)'}, the rest as filtered noise")
-        for name, design in mixed.designs.items():
-            print(f"  {name}:")
-            print_sines(design)
+              f"{', '.join(c.output for c in components) or 'none (their outputs are still)'}, the rest as filtered noise")
+        for c in components:
+            print(f"  {c.output}:")
+            print_sines(c.design)
     for derived in task.derived:
         how = ("sqrt(sum of squares of " + ", ".join(n for n, _ in derived.terms) + ")" if derived.root_sum_square
                else " + ".join(f"{c:g} {n}" for n, c in derived.terms))

@@ -181,18 +181,21 @@ class Finding:
     simulated_holds: bool
 
 
+#: a score's value per case, as the model predicts it and as the Monte Carlo (filtered noise) measured it
+SOURCES = {
+    "predicted": lambda s: lambda c: c.predicted(s),
+    "simulated": lambda s: lambda c: c.mc["filtered_noise"][s][0],
+}
+
+
 def findings(cases: list[Case]) -> list[Finding]:
     """Seed 001's stated findings, each on the prediction and on the Monte Carlo (module docstring), from the
     conditions as the seed modelled them (without the vestibular option)."""
     cases = [c for c in cases if not c.condition.vestibular]
-    sources = {
-        "predicted": lambda s: lambda c: c.predicted(s),
-        "simulated": lambda s: lambda c: c.mc["filtered_noise"][s][0],
-    }
     out = []
 
     def both(statement, test):
-        res = {k: test(get) for k, get in sources.items()}
+        res = {k: test(get) for k, get in SOURCES.items()}
         out.append(
             Finding(statement, res["predicted"][0], res["predicted"][1], res["simulated"][1], res["simulated"][0])
         )
@@ -483,8 +486,7 @@ def _figures(cases: list[Case], plt, path: Path) -> None:
     """Figs 3-5 of the seed redrawn: rail-rail error vs motion cueing per delay, attitudes vs motion cueing,
     rail-rail error vs ship movement per delay (lines predicted, dots Monte Carlo)."""
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    pred = lambda s: lambda c: c.predicted(s)  # noqa: E731
-    sim = lambda s: lambda c: c.mc["filtered_noise"][s][0]  # noqa: E731
+    pred, sim = SOURCES["predicted"], SOURCES["simulated"]
     x = np.arange(3)
     for delay, colour in ((False, "C0"), (True, "C1")):
         label = "128 ms" if delay else "70 ms"

@@ -10,6 +10,7 @@ prediction of a run with sines is the prediction under their filtered-noise equi
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -76,44 +77,53 @@ def _sub_filter(model: StateSpace, idx: list[int], intensity: float, output: str
     return ShapingFilter(sub, intensity, "__sines_output")
 
 
+@dataclass(frozen=True)
+class SineComponent:
+    """One output's component (its states in the whole filter, its filter alone) and the sines that fly it."""
+
+    output: str
+    states: tuple[int, ...]
+    filter: ShapingFilter
+    design: SinesDesign
+
+
+def sine_components(filt: ShapingFilter, sines_outputs: Sequence[str], n_sines: int, period_s: float,
+                    band_power_fraction: float, spacing: str = "log") -> tuple[SineComponent, ...]:
+    """The component of each of `sines_outputs` with its `design_sines`; an output with no states (a still ship)
+    has none. ConfigError when two outputs share states."""
+    out, taken = [], set()
+    for name in sines_outputs:
+        idx = component(filt.model, name)
+        if not idx:
+            continue
+        if taken & set(idx):
+            raise ConfigError(f"disturbance outputs {list(sines_outputs)}: two of them share states")
+        sub = _sub_filter(filt.model, idx, filt.intensity, name)
+        out.append(SineComponent(name, tuple(idx), sub, design_sines(sub, n_sines, period_s, band_power_fraction,
+                                                                     spacing)))
+        taken |= set(idx)
+    return tuple(out)
+
+
 class SinesAndNoise:
-    """The components feeding `sines_outputs` as sums of `n_sines` sines each, the rest as filtered noise
-    (a Disturbance block; module docstring). An output with no states (a still ship) has no sines."""
+    """The `components` (`sine_components`) as their sums of sines, the rest of the filter as filtered noise
+    (a Disturbance block; module docstring)."""
 
     name = "sines_and_noise"
 
-    def __init__(
-        self,
-        filt: ShapingFilter,
-        sines_outputs: Sequence[str],
-        n_sines: int,
-        period_s: float,
-        band_power_fraction: float,
-        dt: float,
-        spacing: str = "log",
-    ):
+    def __init__(self, filt: ShapingFilter, components: Sequence[SineComponent], dt: float):
         self.filter, self.dt = filt, dt
         model = filt.model
-        self._parts: list[tuple[list[int], SumOfSines | FilteredNoise]] = []
-        self.designs: dict[str, SinesDesign] = {}
-        taken: list[int] = []
-        for out in sines_outputs:
-            idx = component(model, out)
-            if not idx:
-                continue
-            if set(idx) & set(taken):
-                raise ConfigError(f"disturbance outputs {list(sines_outputs)}: two of them share states")
-            sub = _sub_filter(model, idx, filt.intensity, out)
-            design = design_sines(sub, n_sines, period_s, band_power_fraction, spacing)
-            self.designs[out] = design
-            self._parts.append((idx, SumOfSines(sub, design, dt)))
-            taken += idx
+        self.designs: dict[str, SinesDesign] = {c.output: c.design for c in components}
+        self._parts: list[tuple[str, list[int], SumOfSines | FilteredNoise]] = [
+            (c.output, list(c.states), SumOfSines(c.filter, c.design, dt)) for c in components]
+        taken = {i for c in components for i in c.states}
         rest = [i for i in range(model.A.shape[0]) if i not in taken]
         if rest:
-            self._parts.append((rest, FilteredNoise(_sub_filter(model, rest, filt.intensity, None), dt)))
-        for idx, block in self._parts:
+            self._parts.append(("", rest, FilteredNoise(_sub_filter(model, rest, filt.intensity, None), dt)))
+        for _, idx, block in self._parts:
             block.observe([model.state_names[i] for i in idx])
-        self._order = np.concatenate([idx for idx, _ in self._parts]).astype(int)
+        self._order = np.concatenate([idx for _, idx, _ in self._parts]).astype(int)
         self.output_signals: tuple[Signal, ...] = model.outputs
         self.observe(model.output_names)
 
@@ -122,15 +132,15 @@ class SinesAndNoise:
         self._C = np.ascontiguousarray(self.filter.model.C[rows][:, self._order].T)  # (states in part order, outputs)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
-        for _, block in self._parts:
+        for _, _, block in self._parts:
             block.reset(rng, n_replicas)
 
     def outputs(self) -> np.ndarray:
-        x = np.concatenate([block.outputs() for _, block in self._parts], axis=1)  # (n_replicas, states)
+        x = np.concatenate([block.outputs() for _, _, block in self._parts], axis=1)  # (n_replicas, states)
         return x @ self._C
 
     def advance(self) -> None:
-        for _, block in self._parts:
+        for _, _, block in self._parts:
             block.advance()
 
     def design_model(self) -> DisturbanceModel:
@@ -139,9 +149,9 @@ class SinesAndNoise:
 
     def parameters(self) -> dict:
         out = {"kind": self.name, "intensity": self.filter.intensity, "sines": {}}
-        for (idx, block), name in zip(self._parts, list(self.designs) + ["noise"]):
+        for name, idx, block in self._parts:
             p = block.parameters()
-            if name in self.designs:
+            if name:
                 out["sines"][name] = {
                     k: p[k] for k in ("harmonics", "omega_rad_s", "amplitude", "period_s", "phases_rad")
                 }
@@ -150,5 +160,5 @@ class SinesAndNoise:
         return out
 
     def close(self) -> None:
-        for _, block in self._parts:
+        for _, _, block in self._parts:
             block.close()

@@ -43,8 +43,8 @@ def assess_elements(path: Path, names: tuple[str, ...] | None = None) -> list[As
     hq = root.section("hq")
     hq.accept("source")
     delay = hq.number("crossover_delay_s", nonnegative=True)
-    poles = hq.get("filter_poles_rad_s")
-    if not (isinstance(poles, list) and len(poles) == 2 and all(isinstance(x, (int, float)) and x > 0 for x in poles)):
+    poles = hq.numbers("filter_poles_rad_s")
+    if len(poles) != 2 or min(poles) <= 0:
         raise ConfigError(f"{hq.where}: 'filter_poles_rad_s' must be two positive poles (rad/s)")
     ocm_section = hq.section("ocm")
     params = read_parameters(ocm_section, PilotContext(("error",), ("u",)))

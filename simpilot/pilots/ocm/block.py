@@ -52,7 +52,7 @@ class OcmPilot:
         self._fractions = np.where(ticks - whole > 1e-9, ticks - whole, 0.0)[:, None]  # f_i
         self._increments = whole.astype(int)  # n_i
         self._seen_ticks = d + self._increments  # each display's whole ticks of delay (then f_i of one more)
-        self._interpolated = bool(self._fractions.any())
+        self._per_display = bool(s.cue_increments_s.any())  # else every display is perceived d ticks late
         self._offsets = None if display_offsets is None else display_offsets[:, None]
         n1, m, ny = s.A1.shape[0], s.T_N.shape[0], s.C1.shape[0]
         self._sizes = (n1, m, ny)
@@ -124,11 +124,9 @@ class OcmPilot:
         np.dot(self._taps_by_position[commands.position], self._history, out=u_c)
         u_c -= gain_part  # gain_p p[k]
         late[:] = commands.delayed(self.delay_ticks - 1)  # u_c[k-d]
-        if self._interpolated:  # y_p[k], display i (1 - f_i) s[k-d-n_i] + f_i s[k-d-n_i-1]
+        if self._per_display:  # y_p[k], display i (1 - f_i) s[k-d-n_i] + f_i s[k-d-n_i-1]
             early, late_s = perceived.delayed_rows(self._seen_ticks), perceived.delayed_rows(self._seen_ticks + 1)
             np.add(early, self._fractions * (late_s - early), out=seen)
-        elif self._increments.any():
-            seen[:] = perceived.delayed_rows(self._seen_ticks)
         else:
             seen[:] = perceived.delayed(self.delay_ticks)  # y_p[k]
         np.dot(self._filter_step, filter_in, out=filter_out)
