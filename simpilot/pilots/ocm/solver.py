@@ -327,13 +327,19 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
                     for d in params.displays])
     thresholds = np.array([d.threshold for d in params.displays])
 
+    # the predictor's noise integral is linear in W1 = blkdiag(W, V_u): its disturbance part and each motor
+    # channel's part once, the fixed point's iterations only weighting them
+    k = W.shape[0]
+    Q_w = noise_covariance(A1, E1[:, :k], W, tau)
+    Q_u = np.array([noise_covariance(A1, E1[:, k + j:k + j + 1], np.eye(1), tau) for j in range(m)])
+
     def covariance(V_y, V_u):
         W1 = scipy.linalg.block_diag(W, V_u)
         Sigma = _care(A1.T, C1.T, E1 @ W1 @ E1.T, V_y, "filter")
         K = Sigma @ C1.T @ np.linalg.inv(V_y)
         drive = Mt @ K @ V_y @ K.T @ Mt.T
         X_hat = scipy.linalg.solve_continuous_lyapunov(Acl, -0.5 * (drive + drive.T))
-        Sigma_p = Mt @ Sigma @ Mt.T + noise_covariance(A1, E1, W1, tau)
+        Sigma_p = Mt @ Sigma @ Mt.T + Q_w + np.einsum("j,jab->ab", np.diag(V_u), Q_u)
         X = X_hat + Sigma_p
         return 0.5 * (X + X.T), K, X_hat
 
