@@ -36,7 +36,7 @@ COMMANDS = ("fcs/collective-cmd-norm", "fcs/elevator-cmd-norm", "fcs/aileron-cmd
 STATES = ("u_ft_s", "v_ft_s", "w_ft_s", "p_rad_s", "q_rad_s", "r_rad_s", "phi_rad", "theta_rad", "psi_rad", "h_ft")
 KT_FT_S = 1.6878098571
 DT_S = 1 / 120
-SPIN_UP_S, SETTLE_S, JACOBIAN_SETTLE_S, LAG_SETTLE_S = 60.0, 120.0, 30.0, 1.0
+SPIN_UP_S, SETTLE_S, JACOBIAN_SETTLE_S, LAG_SETTLE_S = 60.0, 120.0, 10.0, 1.0
 #: residual weights: angular accelerations (rad/s^2) count ten times the linear ones (ft/s^2)
 WEIGHTS = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 10.0])
 #: Newton's finite-difference steps (commands, then attitudes in rad) and the linearisation's (per state; commands)
