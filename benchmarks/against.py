@@ -1,6 +1,7 @@
 """This tree against another commit, side by side: loop throughput and Monte Carlo wall time.
 
     python benchmarks/against.py [--baseline 7b5dc83] [--repeats 5] [--replicas 1000] [--duration 90]
+                                 [--measurements crossover_loop ocm_montecarlo logged_run]
 
 The other commit is checked out into a temporary git worktree; each measurement runs in a fresh
 process of one tree or the other, alternating (A B A B ...), so that drift of the machine's speed
@@ -30,6 +31,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+MEASUREMENTS = ("crossover_loop", "ocm_montecarlo", "logged_run")
 
 DRIVER = r"""
 import dataclasses, json, sys, time
@@ -82,7 +84,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--replicas", type=int, default=1000)
     ap.add_argument("--duration", type=float, default=90.0, help="sim seconds per replica (default 90)")
+    ap.add_argument("--measurements", nargs="+", choices=MEASUREMENTS, default=list(MEASUREMENTS),
+                    help="what to measure (default all)")
     args = ap.parse_args()
+    if subprocess.run(["git", "cat-file", "-e", f"{args.baseline}^{{commit}}"], cwd=ROOT, capture_output=True).returncode:
+        sys.exit(f"against.py: commit {args.baseline} is not in this clone's history (a shallow clone? "
+                 "git fetch --unshallow)")
     with tempfile.TemporaryDirectory() as tmp:
         other = Path(tmp) / "baseline"
         subprocess.run(["git", "worktree", "add", "--detach", "-q", str(other), args.baseline], cwd=ROOT, check=True)
@@ -91,7 +98,7 @@ def main() -> None:
                   "alternating runs each")
             print(f"{'measurement':<18} {'other min':>10} {'other med':>10} {'this min':>10} {'this med':>10} "
                   f"{'median ratio other/this':>24}")
-            for which in ("crossover_loop", "ocm_montecarlo", "logged_run"):
+            for which in args.measurements:
                 a, b = [], []
                 for _ in range(args.repeats):
                     a.append(measure(other, which, args.replicas, args.duration))

@@ -4,7 +4,7 @@ F-14 task + crossover pilot at 100 Hz, sum-of-sines reticle, scores accumulated,
 1, 100 and 1,000 replicas, without and with the MCAP log; "per-replica" runs the same
 replicas one at a time through the same loop (the plain loop a batch replaces).
 
-    python benchmarks/loop.py [--duration 20] [--repeats 3]
+    python benchmarks/loop.py [--duration 20] [--repeats 3] [--replicas 1 100 1000]
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0, help="sim seconds per run (default 20)")
     ap.add_argument("--repeats", type=int, default=3, help="best of N (default 3)")
+    ap.add_argument("--replicas", type=int, nargs="+", default=[1, 100, 1000], help="batch sizes (default 1 100 1000)")
     args = ap.parse_args()
     task = load_task(TASK)
     loop = Loop(task.make_vehicle(), task.make_disturbance(), task.make_pilot("crossover"), task.signals, task.dt_s)
@@ -51,7 +52,7 @@ def main() -> None:
         single_log = best(lambda: batch_seconds(task, loop, 1, args.duration, True, folder), 1)
         print(f"F-14 + crossover pilot, {1 / task.dt_s:g} Hz, {args.duration:g} s sim per run, best of {args.repeats}")
         print(f"{'replicas':>9} {'log':>4} {'wall s':>8} {'replica-s/s':>13} {'per-replica loop s':>19} {'batch speed-up':>15}")
-        for n in (1, 100, 1000):
+        for n in args.replicas:
             for log in (False, True):
                 reps = args.repeats if not log else 1
                 wall = best(lambda n=n, log=log: batch_seconds(task, loop, n, args.duration, log, folder), reps)

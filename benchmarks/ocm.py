@@ -1,6 +1,6 @@
 """OCM benchmarks: solve time, the seed 000 sensitivity sweep, Monte Carlo throughput.
 
-    python benchmarks/ocm.py [--replicas 1000] [--duration 90]
+    python benchmarks/ocm.py [--replicas 1000] [--duration 90] [--no-sweep]
 
 Targets: baseline solve < 0.5 s; whole sweep < 30 s; 1,000 replicas x 90 s at 100 Hz with the
 OCM pilot >= 50,000 replica-seconds per wall second (aggregate real-time factor).
@@ -8,6 +8,7 @@ OCM pilot >= 50,000 replica-seconds per wall second (aggregate real-time factor)
 
 from __future__ import annotations
 
+import argparse
 import time
 
 from simpilot.comparisons.f14_sensitivity import cases, run_sweeps
@@ -19,7 +20,10 @@ from simpilot.task import load_task
 from common import TASK, batch_arguments
 
 def main() -> None:
-    args = batch_arguments(__doc__)
+    ap = batch_arguments(__doc__)
+    ap.add_argument("--sweep", action=argparse.BooleanOptionalAction, default=True,
+                    help="time the whole sensitivity sweep too (default yes)")
+    args = ap.parse_args()
     task = load_task(TASK, "filtered_noise")
     params = read_parameters(task.pilots.section("ocm"), task.context)
     plant = task.plant
@@ -32,10 +36,11 @@ def main() -> None:
     print(f"F-14 baseline solve: best {min(times):.3f} s, median {sorted(times)[2]:.3f} s "
           f"({sol.iterations} fixed-point iterations)   target < 0.5 s")
 
-    t0 = time.perf_counter()
-    run_sweeps(task)
-    print(f"sensitivity sweep ({len(cases(task))} solves + optimal attention): {time.perf_counter() - t0:.1f} s"
-          "   target < 30 s")
+    if args.sweep:
+        t0 = time.perf_counter()
+        run_sweeps(task)
+        print(f"sensitivity sweep ({len(cases(task))} solves + optimal attention): {time.perf_counter() - t0:.1f} s"
+              "   target < 30 s")
 
     pilot = task.make_pilot("ocm")
     _, one = run_scores(task, pilot, n_replicas=1, seed=0, duration_s=args.duration)

@@ -20,8 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-if Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
-    del sys.path[0]  # this script's folder would shadow the jsbsim package with benchmarks/jsbsim.py
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 

@@ -23,7 +23,7 @@ from . import __version__, executors
 from .errors import ConfigError, SimpilotError
 from .montecarlo import MonteCarloReport, Plan, check_replicas, plan, report
 from .results_table import ResultsTable
-from .runner import check_local_memory, chunk_jobs, chunk_sizes, concatenate, file_sha256
+from .runner import check_chunks, check_local_resources, chunk_jobs, chunk_sizes, concatenate, file_sha256
 from .task import Task, load_task
 
 _KEY = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)+")
@@ -57,8 +57,12 @@ def parse_sweep(text: str) -> Sweep:
         values = tuple(parse_value(v) for v in rest.split(","))
     except ConfigError as exc:
         raise ConfigError(f"sweep {text!r}: {exc}") from None
-    if len(set(map(repr, values))) < len(values):
-        raise ConfigError(f"sweep {key}: a value is repeated")
+    seen: dict = {}
+    for v in values:  # 1 and 1.0 set the same value: the same point twice
+        same = (type(v) is bool, v) if isinstance(v, (bool, int, float)) else (type(v).__name__, repr(v))
+        if same in seen:
+            raise ConfigError(f"sweep {key}: {v!r} repeats {seen[same]!r} (the same point twice)")
+        seen[same] = v
     return Sweep(key, values)
 
 
@@ -97,6 +101,7 @@ class Campaign:
 
     def __post_init__(self) -> None:
         check_replicas(self.n_replicas)
+        check_chunks(self.n_replicas, self.chunks)
         keys = [s.key for s in self.sweeps]
         repeated = sorted({k for k in keys if keys.count(k) > 1})
         if repeated:
@@ -184,7 +189,7 @@ def run_campaign(prep: Prepared, table: ResultsTable | None = None) -> list[Outc
     done = {} if table is None else table.done
     jobs, where = [], []
     for (pt, name), p in zip(prep.pairs, prep.plans):
-        check_local_memory(executor, p.task, p.pilot, sizes)
+        check_local_resources(executor, p.task, p.pilot, sizes, p.duration_s)
         for chunk, job in enumerate(chunk_jobs(p.task, p.pilot, c.n_replicas, c.seed, p.duration_s, c.chunks)):
             if (pt.index, name, chunk) not in done:
                 jobs.append(job)

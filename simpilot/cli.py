@@ -17,13 +17,14 @@ from pathlib import Path
 
 from . import __version__
 from .commands import compare, fit, fly, hq, info, montecarlo, predict, recover, replay, run
-from .comparisons import COMPARISONS
+from .comparisons import COMPARISON_HELP, COMPARISONS
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .campaign import parse_sweep
 from .errors import ConfigError, Interrupted, SimpilotError
 from .executors import ENV_SCHEDULER, parse_cluster
 from .cockpit.stick import INPUTS
 from .pilots import PILOTS
+from .pilots.ocm.fit import FITTED
 
 COMMANDS = {"run": run.main, "fly": fly.main, "replay": replay.main, "fit": fit.main, "info": info.main,
             "montecarlo": montecarlo.main, "predict": predict.main, "compare": compare.main, "recover": recover.main,
@@ -72,6 +73,14 @@ def file_path(text: str) -> Path:
     return Path(text)
 
 
+def csv_path(text: str) -> Path:
+    """A campaign table's name: NAME.csv."""
+    path = file_path(text)
+    if path.suffix != ".csv":
+        raise argparse.ArgumentTypeError(f"a campaign table is a NAME.csv file, got {text!r}")
+    return path
+
+
 def replica_span(text: str) -> slice:
     """``A:B`` (replicas A .. B-1), ``A:`` or ``N`` (replica N alone)."""
     parts = text.split(":")
@@ -92,6 +101,7 @@ def replica_span(text: str) -> slice:
 
 
 SEED = integer(0, 2**128 - 1)
+TASK_HELP = "task TOML file (or a shipped task's name, e.g. f14_tracking)"
 COUNT = integer(1)
 
 
@@ -115,13 +125,15 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="simpilot", description="Pilot-in-the-loop flight simulator.",
-                epilog="exit codes: 0 ok, 1 Monte Carlo checks failed, 2 bad input or error, "
-                       "130/143 interrupted (SIGINT/SIGTERM), 141 output pipe closed")
+                epilog="exit codes: 0 ok, 1 a Monte Carlo check disagrees, 2 bad input or error, 3 a Monte Carlo "
+                       "check is undecided (more replicas decide it), 130/143 interrupted (SIGINT/SIGTERM), 141 "
+                       "output pipe closed")
     p.add_argument("--version", action="version", version=f"simpilot {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p.subparsers = sub
 
     r = sub.add_parser("run", help="fly a task and print its RMS scores")
-    r.add_argument("task", type=file_path, help="task TOML file (or a shipped task's name, e.g. f14_tracking)")
+    r.add_argument("task", type=file_path, help=TASK_HELP)
     r.add_argument("--pilot", default="crossover", choices=sorted(PILOTS), help="pilot model (default crossover)")
     r.add_argument("--duration", type=seconds(True), default=None,
                    help="seconds of sim time (default: run-in + window)")
@@ -164,6 +176,7 @@ def _parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("replay", help="open a run's log in the Rerun viewer, with its blueprint")
     rp.add_argument("log", type=file_path, help="a simpilot MCAP log")
     rp.add_argument("--save", type=file_path, default=None, metavar="OUT.rrd", help="write a Rerun file instead")
+    rp.add_argument("--overwrite", action="store_true", help="with --save: replace an existing OUT.rrd")
     rp.add_argument("--web", action="store_true", help="serve the web viewer instead of spawning the native one")
     rp.add_argument("--replicas", type=replica_span, default=None, metavar="A:B",
                     help="replay replicas A .. B-1 only (default all)")
@@ -171,18 +184,25 @@ def _parser() -> argparse.ArgumentParser:
     ft = sub.add_parser("fit", help="the OCM's free parameters estimated from a run's log, with confidence intervals")
     ft.add_argument("log", type=file_path, help="a simpilot MCAP log of a run flown with the sum of sines")
     ft.add_argument("--fix", action="append", default=[], metavar="PARAMETER",
-                    help="hold a parameter at the task's value (repeatable)")
+                    help=f"hold a parameter at the task's value (repeatable): {', '.join(FITTED)}, or attention_GROUP "
+                         "for each of the task's OCM attention groups but the last (attention_elevation on the F-14)")
     ft.add_argument("--out", type=file_path, default=None, help="also write the fit here (markdown and JSON)")
 
     i = sub.add_parser("info", help="summarise a task or aircraft file, eigenvalues beside the printed ones")
-    i.add_argument("file", type=file_path)
+    i.add_argument("file", type=file_path, help="a task, aircraft or disturbance-filter TOML file (or a shipped "
+                                                "task's name, e.g. f14_tracking)")
 
-    mc = sub.add_parser("montecarlo", help="replicas against the pilot model's steady-state predictions")
-    mc.add_argument("task", type=file_path)
+    mc = sub.add_parser("montecarlo", help="replicas against the pilot model's steady-state predictions",
+                        epilog="exit codes: 0 every check agrees, 1 one disagrees (or a point did not finish), 3 none "
+                               "disagrees but one is undecided (its interval is wider than the tolerance band: it says "
+                               "how many replicas would decide it), 2 bad input or error")
+    mc.add_argument("task", type=file_path, help=TASK_HELP)
     mc.add_argument("--pilot", action="append", choices=sorted(PILOTS),
                     help="pilot model (default ocm); repeat to run several and print their scores side by side")
     mc.add_argument("--replicas", type=integer(2), default=200, help="replicas (>= 2, default 200)")
-    mc.add_argument("--seed", type=SEED, default=0)
+    mc.add_argument("--seed", type=SEED, default=0,
+                    help="seed of the replicas' generators (default 0; chunk i of several draws from "
+                         "SeedSequence(seed).spawn(chunks)[i])")
     mc.add_argument("--run-in", type=seconds(False), default=None,
                     help="seconds before the window (default: long enough for the slowest loop mode)")
     mc.add_argument("--window", type=seconds(True), default=None, help="scoring window, s (default: the task's)")
@@ -192,40 +212,46 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--tolerance", type=seconds(False), default=0.02,
                     help="relative agreement bound, >= 0 (default 0.02): a score agrees within it of the model's "
                          "prediction (or in the 95%% interval), or within it of the simulated loop's exact "
-                         "statistics when those lie within it of the model's")
+                         "statistics when those lie within it of the model's; an interval wider than the band "
+                         "(2 x tolerance x prediction) leaves the check undecided")
     mc.add_argument("--chunks", type=integer(1, 100000), default=2,
                     help="seeded sub-batches per point, run in parallel (default 2; results depend on it and the seed "
                          "only, not on where they run)")
     mc.add_argument("--sweep", type=checked(parse_sweep), action="append", default=[], metavar="KEY=V1,V2,...",
                     help="a campaign: every combination of the values of the dotted task-file keys swept (e.g. "
                          "pilots.ocm.delay_s=0.2,0.3); repeat for a grid")
-    mc.add_argument("--table", type=file_path, default=None, metavar="NAME.csv",
+    mc.add_argument("--table", type=csv_path, default=None, metavar="NAME.csv",
                     help="the campaign's per-replica table (default with --sweep: logs/campaigns/TASK-PILOTS-seedN.csv)")
-    mc.add_argument("--resume", type=file_path, default=None, metavar="NAME.csv",
-                    help="go on with a campaign's table: run only the chunks it does not hold (the same options)")
+    mc.add_argument("--resume", type=csv_path, nargs="?", const=montecarlo.RESUME_LATEST, default=None,
+                    metavar="NAME.csv", help="go on with a campaign's table: run only the chunks it does not hold, "
+                                             "or whose rows no longer match their digest (the same options); alone: "
+                                             "this campaign's latest table in logs/campaigns/ (or --table's folder)")
     add_executor_options(mc)
 
     cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
-    cp.add_argument("name", choices=sorted([*COMPARISONS, "run"]))
-    cp.add_argument("log", type=file_path, nargs="?", default=None,
+    cp.add_argument("name", choices=sorted([*COMPARISONS, "run"]),
+                    help="the comparison: " + "; ".join(f"{k}: {v}" for k, v in sorted(COMPARISON_HELP.items())))
+    cp.add_argument("log", type=file_path, nargs="?", default=None, metavar="LOG.mcap",
                     help="with `run`: the log whose describing function and remnant are drawn")
     cp.add_argument("--task", type=file_path, default=None, help="task file (default: the shipped one)")
     cp.add_argument("--out", type=file_path, default=None, help="output folder (default logs/compare/NAME)")
     add_executor_options(cp)
 
     pr = sub.add_parser("predict", help="a pilot model's steady-state predictions for a task")
-    pr.add_argument("task", type=file_path)
+    pr.add_argument("task", type=file_path, help=TASK_HELP)
     pr.add_argument("--pilot", choices=sorted(PILOTS), default="ocm",
-                    help="ocm (default): covariance solution; structural: designed parameters and the "
-                         "switch-averaged prediction; crossover, none: the frequency-domain loop; each beside the "
-                         "exact statistics of the simulated loop where the pilot is linear")
+                    help="ocm (default): covariance solution; structural: designed parameters and the switching "
+                         "prediction (the loop of the switch's mean describing function with the switch's own "
+                         "injection as a remnant: what montecarlo checks, not Hess's averaged loop); crossover, none: "
+                         "the frequency-domain loop; each beside the exact statistics of the simulated loop where the "
+                         "pilot is linear")
     pr.add_argument("--variant", default=None, help="a [variants.NAME] of the task (see `simpilot info TASK`)")
     pr.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default=None,
                     help="override the task's reticle disturbance")
     pr.add_argument("--all", action="store_true", help="every signal, state and control, not just the scores")
 
     hq = sub.add_parser("hq", help="handling qualities from the pilot-vehicle loops: criteria, levels, predicted PR")
-    hq.add_argument("task", type=file_path)
+    hq.add_argument("task", type=file_path, help=TASK_HELP + ", or a table of Hess's elements (hess_table1)")
     hq.add_argument("--pilot", choices=["crossover", "ocm", "structural"], action="append", default=None,
                     help="a pilot model to close the loop with (repeatable; default: every one the task defines)")
     hq.add_argument("--variant", default=None, help="a [variants.NAME] of the task (see `simpilot info TASK`)")
@@ -233,7 +259,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="override the task's disturbance (the OCM always models it by its filter)")
 
     rc = sub.add_parser("recover", help="finalise what a killed run's LOG.mcap.partial holds")
-    rc.add_argument("log", type=file_path)
+    rc.add_argument("log", type=file_path, help="the LOG.mcap.partial a killed run left (recovered as LOG.mcap)")
     return p
 
 
@@ -248,13 +274,15 @@ def _conflicts(args: argparse.Namespace) -> str | None:
         return f"fly: {'--virtual-pilot' if args.virtual_pilot else '--unpaced'} needs --input virtual"
     if args.command == "replay" and args.save and args.web:
         return "replay: --save conflicts with --web"
+    if args.command == "replay" and args.overwrite and not args.save:
+        return "replay: --overwrite needs --save"
     if args.command == "compare" and (args.name == "run") != (args.log is not None):
         return ("compare: `run` takes the LOG.mcap to draw" if args.name == "run"
                 else f"compare: {args.name} takes no log (only `compare run LOG.mcap` does)")
     if args.command in ("montecarlo", "compare") and args.cluster and args.scheduler:
         return f"{args.command}: --cluster conflicts with --scheduler"
-    if args.command == "montecarlo" and args.table and args.resume:
-        return "montecarlo: --table conflicts with --resume (the resumed table is the campaign's)"
+    if args.command == "montecarlo" and args.table and args.resume not in (None, args.table, montecarlo.RESUME_LATEST):
+        return "montecarlo: --table names another table than --resume (the resumed table is the campaign's)"
     if args.command == "run" and args.log_replicas is not None:
         if args.log_replicas.start >= args.replicas:
             return f"run: --log-replicas starts at replica {args.log_replicas.start}, beyond the {args.replicas} run"
@@ -271,8 +299,11 @@ def _report(message: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
     try:
-        args = _parser().parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # named by the command's own parser, whose help lists what it takes
+            parser.subparsers.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help, --version, a usage error (already printed)
         return exc.code if isinstance(exc.code, int) else EXIT_ERROR
     conflict = _conflicts(args)

@@ -8,7 +8,9 @@ other key, in the table and in every table it handed out.
 
 from __future__ import annotations
 
+import errno
 import math
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from difflib import get_close_matches
@@ -18,13 +20,39 @@ from typing import Any, Iterable
 from .errors import ConfigError
 
 
+#: the largest data file (task, aircraft, filter, stick, study) read: a run's log holds its files, within
+#: the metadata budget of `resources.METADATA_BYTES`
+MAX_DATA_FILE_BYTES = 256 * 1024
+#: the longest name a data file may give (a task's, a signal's)
+MAX_NAME_CHARS = 200
+#: what a path is when it is not a regular file, by its stat mode
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def regular_file(path: Path, what: str, error: type[Exception] = ConfigError) -> int:
+    """The size of `path`, a regular file (symbolic links followed); else one `error` saying what it is instead
+    (missing, a folder, a pipe or device, a loop of links, unreadable). `what` names the expected file."""
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        raise error(f"{path}: no such file") from None
+    except OSError as exc:
+        why = "a loop of symbolic links" if exc.errno == errno.ELOOP else exc.strerror or str(exc)
+        raise error(f"{path}: {why}") from None
+    for test, kind in _KINDS:
+        if test(info.st_mode):
+            raise error(f"{path}: is {kind}, not {what}")
+    return info.st_size
+
+
 def read_toml(path: str | Path) -> tuple["Section", str]:
     """Parse a TOML file; return its root section and its text (for run metadata)."""
     path = Path(path)
-    if path.is_dir():
-        raise ConfigError(f"{path}: is a folder, not a TOML file")
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such file")
+    size = regular_file(path, "a TOML file")
+    if size > MAX_DATA_FILE_BYTES:
+        raise ConfigError(f"{path}: {size:,} bytes, larger than a data file may be ({MAX_DATA_FILE_BYTES:,} bytes: "
+                          "a run's log keeps a copy of it)")
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -41,6 +69,17 @@ def read_toml(path: str | Path) -> tuple["Section", str]:
     except RecursionError:
         raise ConfigError(f"{path}: malformed TOML: arrays or tables nested too deeply") from None
     return Section(data, str(path), path.parent), text
+
+
+#: simpilot's data files by the table that marks them, for a message when one is given where another is wanted
+_FILE_KINDS = (("task", "a task file"), ("jsbsim", "a JSBSim pursuit (aircraft) file"),
+               ("noises", "a disturbance filter file"), ("model", "an aircraft (linear model) file"),
+               ("axes", "a stick file"), ("cases", "a table of Hess's structural pilots"))
+
+
+def file_kind(data: dict) -> str | None:
+    """What kind of simpilot data file a parsed TOML is ("a task file", ...), or None."""
+    return next((kind for key, kind in _FILE_KINDS if key in data), None)
 
 
 def label(key: str) -> str:
@@ -136,8 +175,12 @@ class Section:
         return value
 
     def name(self, key: str) -> str:
-        """A name (of a signal, a row, a case): a string printable on one line."""
+        """A name (of a task, a signal, a row, a case): a string printable on one line, of at most
+        `MAX_NAME_CHARS`."""
         value = self.string(key)
+        if len(value) > MAX_NAME_CHARS:
+            raise ConfigError(f"{self.where}: '{key}' is a name of {len(value):,} characters; at most "
+                              f"{MAX_NAME_CHARS} (it is printed and logged)")
         if not value or not value.isprintable():
             raise ConfigError(f"{self.where}: '{key}' must be a name on one line, got {value!r}")
         return value

@@ -11,7 +11,9 @@ arguments only, so every executor gives the same numbers to the last bit.
 A worker that dies (killed, out of memory) loses nothing: the jobs it held run again, up to
 `ALLOWED_FAILURES` times (the embedded pool is restarted; Dask re-runs them itself, with the same limit
 by default). Ctrl-C or SIGTERM cancels every job, stops the embedded workers and raises `Interrupted`;
-the results already handed to `on_result` are the caller's to keep.
+the results already handed to `on_result` are the caller's to keep. The embedded pool's workers die with
+the process that started them, even when it is killed (Linux's parent-death signal, and a check of the
+parent at start): no orphan keeps computing.
 """
 
 from __future__ import annotations
@@ -19,11 +21,14 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import contextvars
+import ctypes
 import functools
 import multiprocessing
 import os
 import signal
 import sys
+import tempfile
+import threading
 import time
 import uuid
 from abc import ABC, abstractmethod
@@ -140,6 +145,19 @@ def _settle(job: Job, exc: BaseException, keep_going: bool) -> SimpilotError:
 # ---- the embedded pool: this machine's processes, forked (the blocks as they are here) ----
 
 _SLOTS = None  # a worker's view of the shared progress array
+#: the batch's jobs, inherited by the forked workers (a job is sent as its index: a large task or pilot pickled
+#: into the pool's queue could fill its pipe, whose feeder thread a stopped pool then waits on for ever)
+_JOBS: list[Job] = []
+PR_SET_PDEATHSIG = 1  # prctl(2)
+
+
+def _die_with(parent_pid: int) -> None:
+    """SIGKILL this process when its parent dies (Linux); exit now if it already has."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent_pid:
+        os._exit(1)
 
 
 def _as_worker() -> None:
@@ -149,9 +167,11 @@ def _as_worker() -> None:
     progress.SILENT = True
 
 
-def _init_worker(slots) -> None:
-    """A pool process: Ctrl-C is its parent's to handle (it stops the workers), SIGTERM kills it."""
+def _init_worker(slots, parent_pid: int) -> None:
+    """A pool process: Ctrl-C is its parent's to handle (it stops the workers), SIGTERM kills it, and so does its
+    parent's death."""
     global _SLOTS
+    _die_with(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     loop_module.HANDLE_SIGNALS = False
@@ -159,11 +179,12 @@ def _init_worker(slots) -> None:
     _SLOTS = slots
 
 
-def _in_pool(job: Job, i: int):
+def _in_pool(i: int):
     def report(done: float) -> None:
         _SLOTS[i] = done
 
     report(0.0)
+    job = _JOBS[i]
     return job.fn(job.shared, job.args, report)
 
 
@@ -194,18 +215,30 @@ class Embedded(Executor):
                 value = _settle(jobs[0], exc, keep_going)
             finish(0, value)
             return
+        global _JOBS
         context = multiprocessing.get_context("fork")
-        slots = context.Array("d", len(jobs), lock=False)
+        try:
+            slots = context.Array("d", len(jobs), lock=False)
+        except OSError as exc:  # its arena is a file in the shared-memory folder
+            raise SimulationError(f"cannot share the workers' progress ({exc.strerror or exc}: is the shared-memory "
+                                  f"folder, {tempfile.gettempdir() if sys.platform != 'linux' else '/dev/shm'}, "
+                                  "full?)") from None
         left = set(range(len(jobs)))
         for attempt in range(ALLOWED_FAILURES + 1):
             pool = concurrent.futures.ProcessPoolExecutor(min(self.processes, len(left)), mp_context=context,
-                                                          initializer=_init_worker, initargs=(slots,))
-            try:
-                futures = {pool.submit(_in_pool, jobs[i], i): i for i in sorted(left)}
-                broken = self._collect(futures, jobs, slots, shown, finish, keep_going, left)
-            except BaseException:
-                _stop(pool)
-                raise
+                                                          initializer=_init_worker, initargs=(slots, os.getpid()))
+            _JOBS = jobs  # the workers fork at the first submit and inherit them
+            # a signal raising inside concurrent.futures.wait can leave a future's lock held, and the pool's manager
+            # thread waits for it for ever at exit: signals are taken between polls instead
+            with _signals_deferred() as arrived:
+                try:
+                    futures = {pool.submit(_in_pool, i): i for i in sorted(left)}
+                    broken = self._collect(futures, jobs, slots, shown, finish, keep_going, left, arrived)
+                except BaseException:
+                    _stop(pool)
+                    raise
+                finally:
+                    _JOBS = []
             pool.shutdown(wait=True)
             if not broken:
                 return
@@ -218,12 +251,15 @@ class Embedded(Executor):
                               f"{len(left)} of {len(jobs)} jobs did not finish")
 
     @staticmethod
-    def _collect(futures, jobs, slots, shown, finish, keep_going, left) -> bool:
-        """Results as they come; True when the pool broke (a worker died) with jobs left."""
+    def _collect(futures, jobs, slots, shown, finish, keep_going, left, arrived: list[int]) -> bool:
+        """Results as they come; True when the pool broke (a worker died) with jobs left; Interrupted when a signal
+        `arrived`."""
         pending, broken = set(futures), False
         while pending and not broken:
             done, pending = concurrent.futures.wait(pending, timeout=POLL_S,
                                                     return_when=concurrent.futures.FIRST_COMPLETED)
+            if arrived:
+                raise Interrupted(arrived[0])
             for i in left:
                 shown.report(i, slots[i])
             for fut in done:  # the jobs that finished before a worker died are kept
@@ -299,18 +335,26 @@ class DaskExecutor(Executor):
 
     @classmethod
     def local(cls, n_workers: int) -> "DaskExecutor":
-        """A LocalCluster on the loopback interface: `n_workers` processes of one thread each."""
+        """A LocalCluster on the loopback interface: `n_workers` processes of one thread each. Ctrl-C or SIGTERM
+        while it starts waits for the start (a cluster cut half-way cannot be closed), stops it and raises
+        `Interrupted`."""
         distributed = _import_distributed()
         import logging
 
-        cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address="127.0.0.1:0",  # any free port
-                                           silence_logs=logging.ERROR)
-        try:
-            client = distributed.Client(cluster)
-        except BaseException:
-            cluster.close()
-            raise
+        with _signals_deferred("stopping once the cluster has started") as arrived:
+            cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                               host="127.0.0.1", dashboard_address="127.0.0.1:0",  # any free port
+                                               silence_logs=logging.ERROR)
+            try:
+                client = distributed.Client(cluster)
+            except BaseException:
+                cluster.close()
+                raise
+            if arrived:
+                client.close()
+                cluster.close()
+        if arrived:
+            raise Interrupted(arrived[0])
         return cls(client, f"Dask LocalCluster, {n_workers} worker{'s' if n_workers > 1 else ''} at "
                            f"{cluster.scheduler_address}", cluster)
 
@@ -336,7 +380,10 @@ class DaskExecutor(Executor):
         client.subscribe_topic(topic, lambda event: shown.report(*event[1]))
         shared: dict[int, Any] = {}  # one task per distinct shared payload: kept by the scheduler, recomputable
         futures = {}
-        try:
+        with contextlib.ExitStack() as stack:
+            arrived = stack.enter_context(_signals_deferred())  # taken between polls, as the embedded pool's
+            stack.callback(client.unsubscribe_topic, topic)
+            stack.callback(lambda: client.cancel(list(futures) + list(shared.values())))
             for i, job in enumerate(jobs):
                 if id(job.shared) not in shared:
                     shared[id(job.shared)] = client.submit(_identity, job.shared, key=f"simpilot-shared-{token}-{i}",
@@ -350,6 +397,8 @@ class DaskExecutor(Executor):
                     done, pending = wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     done = set()
+                if arrived:
+                    raise Interrupted(arrived[0])
                 for fut in done:
                     i = futures[fut]
                     try:
@@ -364,16 +413,33 @@ class DaskExecutor(Executor):
                     shown.finished(i)
                     finish(i, value)
                 shown.show()
-        except KeyboardInterrupt as exc:
-            raise Interrupted(getattr(exc, "signum", signal.SIGINT)) from None
-        finally:
-            client.cancel(list(futures) + list(shared.values()))
-            client.unsubscribe_topic(topic)
 
     def close(self) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+
+@contextlib.contextmanager
+def _signals_deferred(note: str = "") -> Iterator[list[int]]:
+    """While open, SIGINT and SIGTERM are recorded (in the list it yields) instead of raising, the first one with
+    `note` on stderr (main thread only)."""
+    arrived: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield arrived
+        return
+
+    def record(signum, _frame) -> None:
+        if not arrived and note:
+            print(f"simpilot: {signal.Signals(signum).name}: {note}", file=sys.stderr)
+        arrived.append(signum)
+
+    previous = {sig: signal.signal(sig, record) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield arrived
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _import_distributed():
@@ -403,11 +469,31 @@ def using(executor: Executor) -> Iterator[Executor]:
         _CURRENT.reset(token)
 
 
+#: a LocalCluster's workers are single-threaded and CPU-bound: past this many per core they only share the cores
+WORKERS_PER_CORE = 4
+#: the memory a worker process takes with simpilot loaded (measured: 136 MiB RSS), and a chunk's task and pilot
+WORKER_BYTES = 256 * 2**20
+
+
+def max_local_workers() -> tuple[int, str]:
+    """The most LocalCluster workers this machine holds, and why: its cores and its available memory."""
+    from .resources import available_memory_bytes, size_text
+
+    cores, free = os.cpu_count() or 1, available_memory_bytes()
+    most = max(1, min(WORKERS_PER_CORE * cores, free // WORKER_BYTES))
+    return most, (f"{cores} core(s), {WORKERS_PER_CORE} single-threaded workers each at most; "
+                  f"{size_text(free)} of memory available, {size_text(WORKER_BYTES)} per worker")
+
+
 def parse_cluster(text: str) -> int:
-    """``local:N`` -> N (workers of a LocalCluster on this machine)."""
+    """``local:N`` -> N (workers of a LocalCluster on this machine, at most `max_local_workers`)."""
     kind, _, count = text.partition(":")
     if kind != "local" or not count.isdigit() or int(count) < 1:
         raise ConfigError(f"a cluster is local:N (a LocalCluster of N >= 1 workers), got {text!r}")
+    most, why = max_local_workers()
+    if int(count) > most:
+        raise ConfigError(f"local:{int(count)}: this machine holds at most {most} workers ({why}); for more, run on "
+                          "a Dask cluster's scheduler (--scheduler)")
     return int(count)
 
 

@@ -75,6 +75,9 @@ def stopping_on_signals(loop: "Loop") -> Iterator[list[int]]:
 
 #: the SCHED_FIFO priority of a real-time loop (1-99; above every normal process, below the kernel's own)
 REALTIME_PRIORITY = 10
+#: a real-time run that starts tick PACE_TICKS more than PACE_LATE_TICKS ticks late cannot keep pace: it is
+#: stopped (a loop paced at SCHED_FIFO that never sleeps also starves the machine)
+PACE_TICKS, PACE_LATE_TICKS = 20, 10
 
 
 @contextlib.contextmanager
@@ -187,6 +190,8 @@ class Loop:
             raise SimulationError(f"replicas must be >= 1, got {n_replicas}")
         if not duration_s > 0 or not np.isfinite(duration_s):
             raise SimulationError(f"duration must be a positive number of seconds, got {duration_s}")
+        if round(duration_s / self.dt) < 1:
+            raise SimulationError(f"a duration of {duration_s:g} s is shorter than one tick ({self.dt:g} s)")
         needs = self.pilot.needs
         if needs.realtime and not realtime:
             raise SimulationError(f"pilot {self.pilot.name!r} flies only in real time")
@@ -260,6 +265,12 @@ class Loop:
                     if wait > 0:
                         time.sleep(wait)
                     lateness[k] = time.perf_counter() - deadline
+                    if k == PACE_TICKS and lateness[k] > PACE_LATE_TICKS * self.dt:
+                        work = (time.perf_counter() - t0) / k
+                        raise SimulationError(
+                            f"cannot keep real time: {n_replicas:,} replica(s) take {work * 1e3:.1f} ms per tick "
+                            f"against the {self.dt * 1e3:g} ms tick (measured over the first {k} ticks); run "
+                            "fewer replicas, or without real-time pacing")
                 forcing = disturbance_outputs()
                 w = forcing[:, exogenous] if has_exogenous else no_exogenous
                 shown = shown_of(vehicle_outputs(u, w), forcing, u)

@@ -56,6 +56,7 @@ from .analysis import describing_function, fourier, gap_bins, gap_spectrum
 from .data import resolve
 from .errors import ConfigError, SimpilotError
 from .linear.statespace import whole_ticks
+from .pilots import PILOTS
 from .pilots.context import read_axes
 from .sinks.mcap_log import RunLog
 from .task import Task, load_task
@@ -224,7 +225,12 @@ class Measurement:
 
 
 def measure(task: Task, log: RunLog, log_path: Path) -> Measurement:
-    """The log's window (module docstring) measured on the task it was flown on (`logged_task`)."""
+    """The log's window (module docstring) measured on the task it was flown on (`logged_task`); refused for a run
+    whose pilot adds no remnant (the OCM's noises would have nothing to fit)."""
+    pilot = log.metadata.get("pilot", "")
+    if pilot in PILOTS and PILOTS[pilot].no_remnant:
+        raise ConfigError(f"{log_path}: flown by the {pilot} pilot, and {PILOTS[pilot].no_remnant}; fitting needs a "
+                          "run with remnant: a person's (simpilot fly), or the OCM's or the structural pilot's")
     dt = task.dt_s
     period = whole_ticks(task.disturbance.period_s, dt, "the sines' period")
     ticks = np.round(log.time_s / dt).astype(int)

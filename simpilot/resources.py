@@ -13,6 +13,7 @@ import math
 import os
 import resource
 import shutil
+import time
 import tracemalloc
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,12 @@ TRIAL_TICKS = 5
 #: margin on the measured memory (allocator overhead, arrays tracemalloc does not see; a 10^6-replica
 #: crossover run measured 812 B per replica here and took 1.19 kB of resident memory each)
 MEMORY_MARGIN = 2.0
+#: the longest run refused before it starts (a week), and the smallest run measured for it (shorter runs are
+#: far from a week at any measured speed: 1e9 replica-ticks at 300 us per replica-tick, a JSBSim replica's, is 3.5 days)
+MAX_WALL_S = 7 * 86400.0
+TIMED_FROM_REPLICA_TICKS = 10**9
+#: the most replicas of that trial (a JSBSim replica's FDM takes ~40 ms to load and trim)
+TIMED_REPLICAS = 64
 #: bytes the log's metadata (task, aircraft, filter files, parameters) may take
 METADATA_BYTES = 1 << 20
 #: a log larger than this is announced before the run starts
@@ -98,6 +105,38 @@ def bytes_per_replica(loop: Loop) -> float:
         if not was_tracing:
             tracemalloc.stop()
     return max(peaks[1] - peaks[0], 0) / (TRIAL_REPLICAS[1] - TRIAL_REPLICAS[0])
+
+
+def seconds_per_tick(loop: Loop, n_replicas: int) -> float:
+    """The loop's wall time per tick for `n_replicas`: the ticks of a two-second trial between its first and last
+    progress report (the blocks' set-up left out), of at most `TIMED_REPLICAS`, scaled linearly beyond (an
+    overestimate: a tick's fixed cost does not grow with the replicas)."""
+    n = min(n_replicas, TIMED_REPLICAS)
+    marks: list[float] = []
+    every = max(1, int(round(1.0 / loop.dt)))  # the loop reports once per simulated second
+    trial = loop.run(n_replicas=n, seed=0, duration_s=(2 * every + 1) * loop.dt,
+                     progress=lambda _k, _late: marks.append(time.perf_counter()))
+    if trial.stopped_by is not None:
+        raise Interrupted(trial.stopped_by)
+    return (marks[-1] - marks[0]) / (2 * every) * max(1.0, n_replicas / n)
+
+
+def check_wall_time(loop: Loop, n_replicas: int, n_ticks: int, realtime: bool = False) -> None:
+    """Refuse a run this machine would take longer than `MAX_WALL_S` to finish: a paced run takes its simulated
+    time; another is measured when it holds at least `TIMED_FROM_REPLICA_TICKS` (shorter runs cannot take that
+    long)."""
+    if realtime and n_ticks * loop.dt > MAX_WALL_S:
+        raise SimulationError(f"a paced run of {n_ticks * loop.dt:,.6g} s takes as long on the wall clock; at most "
+                              f"{MAX_WALL_S / 86400:g} days")
+    if realtime or n_replicas * n_ticks < TIMED_FROM_REPLICA_TICKS:
+        return
+    per_tick = seconds_per_tick(loop, n_replicas)
+    wall = per_tick * n_ticks
+    if wall > MAX_WALL_S:
+        raise SimulationError(
+            f"{n_replicas:,} replica(s) x {n_ticks:,} ticks ({n_ticks * loop.dt:,.6g} s) would take about "
+            f"{wall / 86400:,.3g} days here ({per_tick * 1e6:,.0f} us per tick, measured); at most "
+            f"{MAX_WALL_S / 86400:g} days: a shorter run, or fewer replicas per chunk")
 
 
 def check_memory(loop: Loop, n_replicas: int) -> None:

@@ -1,17 +1,20 @@
 """A campaign's tidy table: one row per replica, written chunk by chunk as the chunks finish.
 
 ``NAME.csv`` has the columns task, variant, disturbance, pilot, point, one per swept key (its dotted key),
-seed, chunks, chunk, replica (within the point), run_in_s, window_s and ``rms_SIGNAL`` per score (the
-replica's RMS over the window). Floats are written in their shortest exact form, so a table read back
-gives the numbers to the last bit. ``NAME.json`` beside it holds the campaign's definition: a table is
-resumed only by the same campaign, and only its complete chunks are kept (a chunk cut by a kill is run
-again). When the campaign ends the table is put in order and ``NAME.parquet`` is written too if pyarrow is
-installed.
+seed, chunks, chunk, replica (within the point), run_in_s, window_s, ``rms_SIGNAL`` per score (the
+replica's RMS over the window) and ``chunk_sha256``: the SHA-256 of its chunk's rows (every other cell, in
+replica order), the same on each of them. Floats are written in their shortest exact form, so a table read
+back gives the numbers to the last bit. ``NAME.json`` beside it holds the campaign's definition: a table is
+resumed only by the same campaign, and only its complete chunks whose rows match their digest are kept (a
+chunk cut by a kill, or edited since, is run again). When the campaign ends the table is put in order and
+``NAME.parquet`` is written too if pyarrow is installed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -19,12 +22,19 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, SimulationError
 
 SCORE_PREFIX = "rms_"
 LEADING = ("task", "variant", "disturbance", "pilot", "point")
 TRAILING = ("seed", "chunks", "chunk", "replica", "run_in_s", "window_s")
 INTEGERS = ("point", "chunks", "chunk", "replica")
+DIGEST = "chunk_sha256"
+
+
+def chunk_digest(rows: list[list[str]]) -> str:
+    """The SHA-256 of a chunk's rows, as written (without their digest cells)."""
+    text = "\n".join(",".join(row) for row in rows)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def cell(value: Any) -> str:
@@ -49,6 +59,25 @@ def free_path(path: Path) -> Path:
     return candidate
 
 
+def differences(stored: dict, definition: dict) -> list[str]:
+    """The entries in which a table's stored definition and a campaign's differ."""
+    normal = json.loads(json.dumps(definition, sort_keys=True, default=str))
+    return sorted(k for k in set(stored) | set(normal) if stored.get(k) != normal.get(k))
+
+
+def find_table(folder: Path, definition: dict) -> Path | None:
+    """The most recently written table in `folder` of the campaign `definition` (None when there is none)."""
+    found = []
+    for path in folder.glob("*.csv"):
+        try:
+            stored = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(stored, dict) and not differences(stored, definition):
+            found.append((path.stat().st_mtime_ns, path))
+    return max(found)[1] if found else None
+
+
 class ResultsTable:
     """The table of one campaign: `create` a new one, or `resume` one whose definition is the campaign's."""
 
@@ -56,9 +85,11 @@ class ResultsTable:
         if path.suffix != ".csv":
             raise ConfigError(f"{path}: a campaign table is a .csv file")
         self.path, self.definition, self.keys, self.scores = path, definition, keys, scores
-        self.columns = LEADING + keys + TRAILING + tuple(SCORE_PREFIX + s for s in scores)
+        self.columns = LEADING + keys + TRAILING + tuple(SCORE_PREFIX + s for s in scores) + (DIGEST,)
         #: (point, pilot, chunk) -> {score: per-replica values} of the chunks the table holds
         self.done: dict[tuple[int, str, int], dict[str, np.ndarray]] = {}
+        #: (point, pilot, chunk) of the complete chunks a resumed table held whose rows did not match their digest
+        self.mismatched: list[tuple[int, str, int]] = []
         self._file = None
 
     @property
@@ -88,8 +119,7 @@ class ResultsTable:
             raise ConfigError(f"{path}: no campaign table to resume ({table.definition_path.name} is missing)") from None
         except (OSError, ValueError) as exc:
             raise ConfigError(f"{table.definition_path}: not a campaign definition: {exc}") from None
-        normal = json.loads(json.dumps(definition, sort_keys=True, default=str))
-        differ = sorted(k for k in set(stored) | set(normal) if stored.get(k) != normal.get(k))
+        differ = differences(stored, definition)
         if differ:
             raise ConfigError(f"{path} was written by another campaign: it differs in {', '.join(differ)} "
                               f"(run the same command with --resume, or start a new table)")
@@ -98,7 +128,7 @@ class ResultsTable:
         return table
 
     def _read_rows(self, sizes: list[int]) -> list[list[str]]:
-        """The rows of complete chunks (each chunk's rows, in replica order, once)."""
+        """The rows of complete chunks whose rows match their digest (each chunk's rows, in replica order, once)."""
         try:
             with self.path.open(encoding="utf-8", newline="") as f:
                 lines = list(csv.reader(f))
@@ -124,6 +154,9 @@ class ResultsTable:
             if not 0 <= chunk < len(sizes) or [r[col["replica"]] for r in rows] != \
                     [str(sum(sizes[:chunk]) + j) for j in range(sizes[chunk])]:
                 continue  # incomplete (or repeated): run again
+            if {r[-1] for r in rows} != {chunk_digest([r[:-1] for r in rows])}:
+                self.mismatched.append(key)  # edited or damaged since it was written: run again
+                continue
             try:
                 self.done[key] = {s: np.array([float(r[col[SCORE_PREFIX + s]]) for r in rows]) for s in self.scores}
             except ValueError:
@@ -139,8 +172,9 @@ class ResultsTable:
         for j in range(n):
             values = {**fixed, **point_values, **trailing, "chunk": chunk, "replica": first_replica + j,
                       **{SCORE_PREFIX + s: v[j] for s, v in scores.items()}}
-            rows.append([cell(values.get(c)) for c in self.columns])
-        self._write(rows)
+            rows.append([cell(values.get(c)) for c in self.columns[:-1]])
+        digest = chunk_digest(rows)
+        self._write([row + [digest] for row in rows])
 
     def _replace(self, rows: list[list[str]]) -> None:
         """The table rewritten with its header and `rows`, on the disk before it replaces the old one."""
@@ -152,13 +186,18 @@ class ResultsTable:
         os.replace(tmp, self.path)
 
     def _write(self, rows: Iterable[list]) -> None:
-        csv.writer(self._file, lineterminator="\n").writerows(rows)
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        try:
+            csv.writer(self._file, lineterminator="\n").writerows(rows)
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except OSError as exc:  # a full disk: the chunks written before are whole, and kept
+            raise SimulationError(f"{self.path}: cannot write the table ({exc.strerror or exc})") from None
 
     def close(self) -> None:
         if self._file is not None:
-            self._file.close()
+            # every chunk was flushed and synced as it was written; a flush failing here is one `_write` reported
+            with contextlib.suppress(OSError):
+                self._file.close()
             self._file = None
 
     def finish(self, pilots: tuple[str, ...]) -> Path | None:
@@ -174,8 +213,9 @@ class ResultsTable:
             import pyarrow.parquet as pq
         except ImportError:
             return None
-        data = {c: _typed([r[c] for r in rows], c in INTEGERS or c == "seed",
-                          c in ("run_in_s", "window_s") or c.startswith(SCORE_PREFIX)) for c in self.columns}
+        data = {c: [r[c] for r in rows] if c == DIGEST else
+                _typed([r[c] for r in rows], c in INTEGERS or c == "seed",
+                       c in ("run_in_s", "window_s") or c.startswith(SCORE_PREFIX)) for c in self.columns}
         out = self.path.with_suffix(".parquet")
         pq.write_table(pa.table(data), out)
         return out

@@ -23,7 +23,8 @@ from . import __version__, executors, noise
 from .blocks import Pilot, Sink
 from .errors import ConfigError, Interrupted
 from .loop import Loop, RunResult, Timing, stopping_on_signals
-from .resources import MEASURED_FROM_REPLICAS, LogPlan, check_memory
+from .resources import (MEASURED_FROM_REPLICAS, TIMED_FROM_REPLICA_TICKS, LogPlan, check_memory,
+                        check_wall_time)
 from .sinks.mcap_log import TIMING_TOPIC, McapLog, Series
 from .sinks.scores import ScoreAccumulator
 from .task import Task
@@ -135,6 +136,7 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     with stopping_on_signals(loop) as arrived:
         try:
             check_memory(loop, n_replicas)
+            check_wall_time(loop, n_replicas, int(round(duration / task.dt_s)), realtime)
             if request is not None:
                 log_plan(task, n_replicas, duration, request).check(request.path)
                 sinks = (scores, McapLog(
@@ -192,6 +194,13 @@ def check_vehicle_file(task: Task, sha256: str) -> None:
                           "where the chunk runs)")
 
 
+def check_chunks(n_replicas: int, chunks: int) -> None:
+    """A batch's chunks each hold a replica at least."""
+    if not 1 <= chunks <= n_replicas:
+        raise ConfigError(f"{chunks} chunk(s) of {n_replicas} replica(s): a batch has 1 to {n_replicas} chunks "
+                          "(each holds at least one replica)")
+
+
 def chunk_sizes(n_replicas: int, chunks: int) -> list[int]:
     """Replicas per chunk: as even as they divide, the first ones one larger."""
     chunks = max(1, min(chunks, n_replicas))
@@ -216,17 +225,20 @@ def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration
     An interrupted or failed batch leaves no worker running."""
     t0 = time.perf_counter()
     executor = executors.current()
-    check_local_memory(executor, task, pilot, chunk_sizes(n_replicas, chunks))
+    check_local_resources(executor, task, pilot, chunk_sizes(n_replicas, chunks), duration_s)
     parts = executor.run(chunk_jobs(task, pilot, n_replicas, seed, duration_s, chunks), desc)
     return concatenate(parts), time.perf_counter() - t0
 
 
-def check_local_memory(executor: executors.Executor, task: Task, pilot: Pilot, sizes: list[int]) -> None:
-    """Refuse, before any chunk starts, the replicas this machine would hold at once (each chunk checks its own
-    replicas too, where it runs)."""
-    n = executor.local_replicas(sizes)
-    if n >= MEASURED_FROM_REPLICAS:
-        check_memory(Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s), n)
+def check_local_resources(executor: executors.Executor, task: Task, pilot: Pilot, sizes: list[int],
+                          duration_s: float) -> None:
+    """Refuse, before any chunk starts, the replicas this machine would hold at once (`check_memory`) and a chunk
+    that would run for more than a week (`check_wall_time`); each chunk checks its own too, where it runs."""
+    n, ticks = executor.local_replicas(sizes), int(round(duration_s / task.dt_s))
+    if n >= MEASURED_FROM_REPLICAS or max(sizes) * ticks >= TIMED_FROM_REPLICA_TICKS:
+        loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
+        check_memory(loop, n)
+        check_wall_time(loop, max(sizes), ticks)
 
 
 def concatenate(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:

@@ -19,11 +19,15 @@ class Estimate:
         return self.mean - self.half_width, self.mean + self.half_width
 
 
+def half_width(sd: float, n: int, level: float = 0.95) -> float:
+    """t_{(1+level)/2, n-1} sd / sqrt(n): the half-width of the Student-t interval of a mean of n samples."""
+    return float(stats.t.ppf(0.5 + level / 2, n - 1) * sd / np.sqrt(n))
+
+
 def mean_ci(values: np.ndarray, level: float = 0.95) -> Estimate:
     """Mean with the two-sided Student-t interval mean +- t_{(1+level)/2, n-1} s / sqrt(n)."""
     v = np.asarray(values, float)
     n = v.size
     if n < 2:
         return Estimate(float(v.mean()), float("nan"), n, level)
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * v.std(ddof=1) / np.sqrt(n)
-    return Estimate(float(v.mean()), float(half), n, level)
+    return Estimate(float(v.mean()), half_width(float(v.std(ddof=1)), n, level), n, level)

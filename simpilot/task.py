@@ -17,7 +17,7 @@ from .blocks import Disturbance, Pilot, Vehicle
 from .cockpit.hud_spec import HudSpec, read_hud
 from .handling.axis import AxisSpec
 from .handling.spec import read_handling
-from .config import Section, did_you_mean, label, read_toml
+from .config import Section, did_you_mean, file_kind, label, read_toml
 from .disturbances import KINDS as DISTURBANCE_KINDS
 from .disturbances import ShapingFilter, SinesDesign, design_sines, make_disturbance
 from .disturbances.sines import SPACINGS
@@ -170,6 +170,9 @@ def load_task(path: str | Path, disturbance_kind: str | None = None, variant: st
     (``"a.b" = {c = 1}``, the same as ``"a.b.c" = 1``) sets its keys and keeps the table's others; any
     other value (a number, a string, an array) replaces the entry."""
     root, text = read_toml(path)
+    kind = file_kind(root.data)
+    if kind not in (None, "a task file"):
+        raise ConfigError(f"{path}: {kind}, not a task file (a task names its vehicle in [task] vehicle)")
     variant_changes, pilot_variants, described = _variant(root, variant)
     changes = variant_changes + list(_dotted(overrides or {}))
     for key, value in changes:
@@ -197,7 +200,7 @@ def load_task(path: str | Path, disturbance_kind: str | None = None, variant: st
         band_power_fraction=dsec.number("band_power_fraction", positive=True),
     )
     task = Task(
-        name=t.string("name"),
+        name=t.name("name"),
         path=Path(path),
         text=text,
         vehicle_path=t.path("vehicle"),

@@ -1,3 +1,12 @@
+"""Shared fixtures. The suite runs on every core (pytest-xdist, `pyproject.toml`), each test process with one
+BLAS thread: the products are small, and a second thread per process only spins against the other processes
+(measured here: the same suite on 2 cores, 8.3 CPU-minutes with two BLAS threads per process, 4.8 with one)."""
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # before numpy loads its BLAS
+    os.environ.setdefault(_var, "1")
+
 from pathlib import Path
 
 import numpy as np

@@ -70,7 +70,7 @@ def test_sweeps_are_read_and_checked():
     assert parse_sweep("pilots.ocm.delay_s=0.2, 0.3").values == (0.2, 0.3)
     assert parse_sweep("disturbance.kind=sum_of_sines,\"filtered_noise\"").values == ("sum_of_sines", "filtered_noise")
     assert parse_sweep("a.b=-20,true").values == (-20, True)
-    for bad, says in (("delay_s=1", "dotted key"), ("a.b=", "empty value"), ("a.b=1,1", "repeated"), ("a.b", "KEY=")):
+    for bad, says in (("delay_s=1", "dotted key"), ("a.b=", "empty value"), ("a.b=1,1", "repeats 1"), ("a.b", "KEY=")):
         with pytest.raises(ConfigError, match=says):
             parse_sweep(bad)
     with pytest.raises(ConfigError, match="does not fly"):
@@ -178,7 +178,7 @@ def test_an_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch
     monkeypatch.chdir(tmp_path)
     command = ["montecarlo", str(LAB), "--replicas", "8", "--chunks", "4", "--run-in", "1", "--window", "60",
                "--seed", "9", "--sweep", "pilots.ocm.observation_noise_ratio_db=-20,-14"]
-    assert cli.main([*command, "--table", "whole.csv"]) in (0, 1)
+    assert cli.main([*command, "--table", "whole.csv"]) in (0, 1, 3)
     part = subprocess.Popen([sys.executable, "-m", "simpilot.cli", *command, "--table", "part.csv"], cwd=tmp_path,
                             text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
                             preexec_fn=_default_sigint)  # as from a terminal, even under a runner that ignores SIGINT
@@ -196,7 +196,7 @@ def test_an_interrupted_campaign_resumes_to_the_same_table(tmp_path, monkeypatch
     capsys.readouterr()
     assert cli.main([*command[:-2], "--seed", "10", "--resume", "part.csv"]) == 2
     assert "differs in seed" in capsys.readouterr().err
-    assert cli.main([*command, "--resume", "part.csv"]) in (0, 1)
+    assert cli.main([*command, "--resume", "part.csv"]) in (0, 1, 3)
     assert f"({kept // 2} chunk(s) already in it)" in capsys.readouterr().out
     for suffix in (".csv", ".points.csv"):
         assert (tmp_path / f"part{suffix}").read_bytes() == (tmp_path / f"whole{suffix}").read_bytes()
@@ -224,3 +224,36 @@ def test_a_chunk_refuses_a_vehicle_file_changed_since_its_batch_began(tmp_path):
 def test_a_dask_worker_with_other_versions_is_one_error():
     with pytest.raises(ConfigError, match=r"other versions than the client: numpy .* \(client 0.0\)"):
         executors._on_dask(None, None, (), 0, "topic", {"numpy": "0.0"})
+
+
+def test_resume_reruns_a_chunk_whose_rows_do_not_match_their_digest(tmp_path, monkeypatch, capsys):
+    """A finished table with one replica's score edited by hand: --resume finds the chunk's rows no longer match
+    the digest written with them, runs that chunk again and finishes the table the campaign wrote; `--resume`
+    alone finds the campaign's latest table."""
+    monkeypatch.chdir(tmp_path)
+    command = ["montecarlo", str(LAB), "--replicas", "4", "--chunks", "2", "--run-in", "1", "--window", "4",
+               "--seed", "3", "--sweep", "pilots.ocm.delay_s=0.15,0.25"]
+    code = cli.main([*command, "--table", "whole.csv"])
+    assert code in (0, 1, 3)
+    for suffix in (".csv", ".json"):
+        (tmp_path / f"edited{suffix}").write_bytes((tmp_path / f"whole{suffix}").read_bytes())
+    lines = (tmp_path / "edited.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[3].split(",")
+    row[header.index("rms_error_deg")] = "3.532"  # a replica of point 0, chunk 1
+    lines[3] = ",".join(row)
+    (tmp_path / "edited.csv").write_text("\n".join(lines) + "\n")
+    capsys.readouterr()
+    assert cli.main([*command, "--resume", "edited.csv"]) == code
+    out = capsys.readouterr().out
+    assert "(3 chunk(s) already in it)" in out
+    assert "note: chunk 1 of the ocm pilot at point 0 does not match its digest" in out
+    for suffix in (".csv", ".points.csv"):
+        assert (tmp_path / f"edited{suffix}").read_bytes() == (tmp_path / f"whole{suffix}").read_bytes()
+    assert cli.main([*command, "--table", "edited.csv", "--resume", "edited.csv"]) == code  # the hint's command
+    assert cli.main([*command, "--table", "other.csv", "--resume", "edited.csv"]) == 2
+    assert "--table names another table than --resume" in capsys.readouterr().err
+    assert cli.main([*command, "--resume"]) == 2  # none in logs/campaigns/
+    assert "no table of this campaign in logs/campaigns/ to resume" in capsys.readouterr().err
+    assert cli.main([*command, "--table", "whole.csv", "--resume"]) == code
+    assert "table: edited.csv (4 chunk(s) already in it)" in capsys.readouterr().out  # the latest written

@@ -164,7 +164,7 @@ def test_usage_errors_exit_2(capsys, args):
     (["montecarlo", SMALL, "--cluster", "local:0"],
      "montecarlo: argument --cluster: a cluster is local:N (a LocalCluster of N >= 1 workers), got 'local:0'"),
     (["montecarlo", SMALL, "--sweep", "pilots.ocm.delay_s=0.2,0.2"],
-     "montecarlo: argument --sweep: sweep pilots.ocm.delay_s: a value is repeated"),
+     "montecarlo: argument --sweep: sweep pilots.ocm.delay_s: 0.2 repeats 0.2 (the same point twice)"),
     (["montecarlo", SMALL, "--cluster", "local:2", "--scheduler", "tcp://127.0.0.1:9"],
      "montecarlo: --cluster conflicts with --scheduler"),
     (["montecarlo", SMALL, "--run-in", "-5"], "montecarlo: argument --run-in: must be a finite number >= 0, got -5"),
@@ -172,7 +172,7 @@ def test_usage_errors_exit_2(capsys, args):
     (["montecarlo", SMALL, "--window", "0"], "montecarlo: argument --window: must be a finite number > 0, got 0"),
     (["montecarlo", SMALL, "--replicas", "1"], "montecarlo: argument --replicas: must be >= 2, got 1"),
     (["run", TASK, "--pilot", "ocn"], "run: argument --pilot: invalid choice: 'ocn'"),
-    (["recover", "nope.mcap.partial"], "nope.mcap.partial: no such log"),
+    (["recover", "nope.mcap.partial"], "nope.mcap.partial: no such file"),
 ])
 def test_every_option_is_checked_when_parsed(capsys, args, expected):
     assert expected in one_line_error(capsys, *args)
@@ -184,7 +184,14 @@ def test_a_monte_carlo_that_disagrees_exits_1(capsys):
                            "--replicas", 100, "--chunks", 1, "--tolerance", 0)
     assert code == 1 and "disagrees with its prediction: crossover error_deg, crossover u" in out
     code, out, _ = run_cli(capsys, "montecarlo", SMALL, "--pilot", "crossover", "--replicas", 40, "--chunks", 1)
-    assert code == 0 and "disagrees" not in out
+    assert code == 3 and "disagrees" not in out and "error_deg, crossover u; more replicas" in out
+    assert "undecided (~106 replicas would decide)" in out  # the 95 % interval, 2.4 x the 2 % band, narrowed
+    # decided, the replicas follow the simulated loop's exact statistics, 2.2 % above the continuous model (the
+    # sampled loop's half-tick lags): more than the 2 % tolerance, so the check cannot pass through them
+    code, out, _ = run_cli(capsys, "montecarlo", SMALL, "--pilot", "crossover", "--replicas", 130, "--chunks", 1)
+    assert code == 1 and "undecided" not in out
+    rows = {row.split()[0]: row.split() for row in out.splitlines() if row.strip().startswith(("error_deg", "u "))}
+    assert all(abs(float(rows[s][7].rstrip("%"))) < 1.5 for s in ("error_deg", "u")), rows  # MC / discrete - 1
 
 
 def test_a_closed_output_pipe_ends_quietly():

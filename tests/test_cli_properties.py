@@ -49,7 +49,7 @@ def test_any_option_combination_gives_a_clear_answer(capsys, tmp_path_factory, m
     code = main(argv)
     out, err = capsys.readouterr()
     assert "Traceback" not in err and "internal error" not in err, (argv, err)
-    if code in (0, 1):
+    if code in (0, 1, 3):
         assert "error" not in err and ("Monte Carlo" in out if argv[0] == "montecarlo" else "RMS scores" in out)
         return
     lines = [line for line in err.splitlines() if line.strip()]

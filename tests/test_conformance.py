@@ -76,7 +76,11 @@ def test_vehicles_follow_the_protocol(any_task):
     chosen = outputs[::-2]  # declared order: any subset, in the order asked for
     vehicle.observe(chosen)
     c = run_vehicle(vehicle, 3, 4)
-    np.testing.assert_array_equal(c, a[:, :, [outputs.index(n) for n in chosen]])
+    # another subset is another product (a linear vehicle steps its state and outputs in one): the BLAS may
+    # group its sums otherwise, each tick rounding by at most one ulp per term of the largest value
+    terms = model.system.A.shape[0] + len(inputs) + len(vehicle.exogenous_signals)
+    np.testing.assert_allclose(c, a[:, :, [outputs.index(n) for n in chosen]], rtol=0,
+                               atol=TICKS * terms * np.finfo(float).eps * np.max(np.abs(a)))
     json.dumps(vehicle.parameters())
     vehicle.close()
     vehicle.close()

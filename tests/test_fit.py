@@ -115,7 +115,7 @@ def _copied_task(folder, cut_ocm: bool):
 
 def test_a_log_of_a_task_without_an_ocm_is_refused(tmp_path):
     path, overrides = _copied_task(tmp_path, cut_ocm=True)
-    log = fly(tmp_path, "crossover", 0, task_path=path, overrides=overrides, pilot="crossover", periods=1)
+    log = fly(tmp_path, "structural", 0, task_path=path, overrides=overrides, pilot="structural", periods=1)
     with pytest.raises(ConfigError, match=r"has no \[pilots.ocm\]: no OCM to fit"):
         fit_command.fit_log(log)
 

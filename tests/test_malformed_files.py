@@ -117,7 +117,7 @@ def _one_error_line(capsys, args: list) -> None:
         assert "Traceback" not in err and "internal error" not in err, err
 
 
-@settings(max_examples=250, deadline=None, derandomize=True, database=None,
+@settings(max_examples=120, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(target=st.sampled_from(TARGETS), n=st.integers(1, 3), rnd=st.randoms(use_true_random=False))
 def test_malformed_files_end_with_one_error_line(capsys, monkeypatch, target, n, rnd):

@@ -10,7 +10,7 @@ from scipy import optimize, signal
 from scipy.special import erfc
 
 from simpilot.errors import ConfigError
-from simpilot.montecarlo import montecarlo
+from simpilot.montecarlo import AGREES, montecarlo
 from simpilot.pilots.ocm.block import OcmPilot
 from simpilot.pilots.ocm.reading import read_parameters
 from simpilot.pilots.ocm.solver import OcmError, optimal_attention, solve
@@ -128,12 +128,12 @@ def test_discrete_system_is_the_map_step_runs(small):
 
 
 def test_monte_carlo_agrees_with_the_predictions(small):
-    """200 replicas: every score within 2 % of the continuous prediction or the prediction in the
-    95 % CI, and the exact discrete-loop statistics inside the 99 % band of the Monte Carlo."""
-    rep = montecarlo(small, "ocm", 200, seed=0)
+    """250 replicas (enough to narrow every 95 % CI to the 2 % band): every score agrees with the continuous
+    prediction, and the exact discrete-loop statistics lie inside the 99 % band of the Monte Carlo."""
+    rep = montecarlo(small, "ocm", 250, seed=0)
     assert rep.run_in_s > small.run_in_s  # chosen from the slowest loop mode
     for c in rep.checks:
-        assert c.agrees(c.continuous, 0.02), c
+        assert c.against(c.continuous, 0.02) == AGREES, c
         assert c.discrete == pytest.approx(c.mc, rel=3 * (c.mc_high - c.mc_low) / c.mc / 2), c
 
 
@@ -182,10 +182,12 @@ def test_cli_predict_montecarlo_compare(capsys):
     out = capsys.readouterr().out
     assert "  motor time constants [0.1] s" in out and "    sigma error_deg        0.573" in out
     assert "    discrete-loop sigma error_deg        0.5776 deg" in out
-    assert main(["montecarlo", str(SMALL), "--replicas", "40", "--chunks", "1", "--window", "10"]) == 0
+    assert main(["montecarlo", str(SMALL), "--replicas", "40", "--chunks", "1", "--window", "10"]) == 3
     out = capsys.readouterr().out
     assert "  continuous: OCM covariance solution" in out
-    table = out.split("agrees (<= 2% or in CI, or via discrete)\n")[1].splitlines()
+    assert "undecided (the 95% interval is wider than the 2% band): ocm error_deg, ocm u" in out
+    table = out.split("agrees (<= 2% or in a CI no wider, or via discrete)\n")[1].splitlines()
+    assert all("undecided (~" in row and " replicas would decide)" in row for row in table[:2])
     assert [row.split()[0] for row in table[:2]] == ["error_deg", "u"]
     assert [row.split()[1] for row in table[:2]] == ["0.5731", "0.3495"]  # the continuous predictions
     code = main(["predict", str(SMALL), "--variant", "nonsense"])

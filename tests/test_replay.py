@@ -67,7 +67,7 @@ def a4(tmp_path_factory):
 
 def save(log: Path, rrd: Path, replicas=None, capsys=None) -> str:
     """`simpilot replay LOG --save RRD`: its one line of output."""
-    assert replay_command.main(argparse.Namespace(log=log, save=rrd, web=False, replicas=replicas)) == 0
+    assert replay_command.main(argparse.Namespace(log=log, save=rrd, web=False, replicas=replicas, overwrite=False)) == 0
     return capsys.readouterr().out if capsys else ""
 
 
@@ -219,9 +219,9 @@ def test_a_damaged_chunk_is_one_error_and_leaves_no_half_written_rrd(f14_log, tm
 def test_bad_requests_are_one_error(f14_log, tmp_path):
     for rrd, message in ((tmp_path / "out.txt", "a Rerun recording's name ends in .rrd"),
                          (tmp_path / "no" / "out.rrd", "no such folder"),
-                         (tmp_path / "missing.mcap", "no such log")):
+                         (tmp_path / "missing.mcap", "no such file")):
         with pytest.raises(SimpilotError, match=message):
-            save(tmp_path / "missing.mcap" if message == "no such log" else f14_log, rrd)
+            save(tmp_path / "missing.mcap" if message == "no such file" else f14_log, rrd)
     with pytest.raises(SimpilotError, match="--save and --web conflict"):
         replay_command.main(argparse.Namespace(log=f14_log, save=tmp_path / "x.rrd", web=True, replicas=None))
 

@@ -74,14 +74,16 @@ def _row(signal, hess, switching, mc, lo, hi):
 
 
 def test_write_outputs_tables_and_counts(tmp_path):
-    rows = [_row("mu_error_deg", 0.19, 0.25, 0.25, 0.24, 0.26), _row("lambda_deg", 0.27, 0.73, 0.40, 0.33, 0.45)]
+    rows = [_row("mu_error_deg", 0.19, 0.25, 0.25, 0.248, 0.252), _row("lambda_deg", 0.27, 0.73, 0.40, 0.33, 0.45),
+            _row("delta_ep_in", 0.5, 0.5, 0.5, 0.45, 0.55)]  # the last: an interval wider than the 2 % band
     md, path = write_outputs(rows, tmp_path)
     text = md.read_text()
-    assert "| -24% | +0% | no | yes |" in text and "| -32% | +82% | no | no |" in text
+    assert "| -24% | +0% | NO | yes |" in text and "| -32% | +82% | NO | NO |" in text
+    assert "| +0% | +0% | undecided | undecided |" in text
     assert "hess agrees in 0, switching in 1" in text
     with open(path) as fh:
         table = list(csv.DictReader(fh))
-    assert [r["signal"] for r in table] == ["mu_error_deg", "lambda_deg"] and table[1]["switching"] == "0.73"
+    assert [r["signal"] for r in table] == ["mu_error_deg", "lambda_deg", "delta_ep_in"] and table[1]["switching"] == "0.73"
 
 
 def test_study_on_the_single_axis_task():

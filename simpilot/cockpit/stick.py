@@ -85,10 +85,12 @@ class StickMap:
         self.config = config
         by_control = {a.control: a for a in config.axes}
         self.controls = tuple(controls)
-        self.unmapped = tuple(c for c in controls if c not in by_control)  # held at trim
-        mapped = [(i, by_control[c]) for i, c in enumerate(controls) if c in by_control]
-        if not mapped:
-            raise ConfigError(f"{config.path}: no axis drives any of the task's controls ({', '.join(controls)})")
+        unmapped = [c for c in controls if c not in by_control]
+        if unmapped:
+            raise ConfigError(f"{config.path}: no axis drives the task's control{'s' if len(unmapped) > 1 else ''} "
+                              f"{', '.join(unmapped)} (it flies {', '.join(controls)}); give each an [[axes]] entry "
+                              f"in a stick file (--stick FILE), e.g. control = {unmapped[0]!r}, axis = \"slider\"")
+        mapped = [(i, by_control[c]) for i, c in enumerate(controls)]
         self._columns = np.array([i for i, _ in mapped])
         self.axes = np.array([a.axis for _, a in mapped])
         self._scale = np.array([(-1.0 if a.invert else 1.0) * a.full_scale for _, a in mapped])

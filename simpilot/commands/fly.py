@@ -99,8 +99,6 @@ def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pil
         person = PersonPilot(task.displays, stick_map, stick_input, task.dt_s)
         duration = task.duration_s if duration_s is None else duration_s
         hud = display_for(task.hud)(surface, task.hud, duration_s=duration, run_in_s=task.run_in_s, device=lambda: stick_input.notice)
-        if stick_map.unmapped:
-            print(f"simpilot: no stick axis drives {', '.join(stick_map.unmapped)}: held at trim", file=sys.stderr)
         if paced and countdown_s:
             hud.countdown(countdown_s)
         with progress.bar(duration, "real time" if paced else "run") as line:

@@ -19,7 +19,7 @@ def main(args: argparse.Namespace) -> int:
     c = replay.stream
     what = f"{c.n_ticks} tick(s) of {c.replicas.size} replica(s) of {args.log}"
     if args.save is not None:
-        path = replay.save(args.save)
+        path = replay.save(args.save, args.overwrite)
         print(f"wrote {path} ({what}, {size_text(path.stat().st_size)})")
     elif args.web:
         url = replay.serve()

@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import executors
 from ..errors import ConfigError, SimpilotError
-from ..montecarlo import Plan, plan, report as mc_report
+from ..montecarlo import DISAGREES, UNDECIDED, VERDICT_WORD, Plan, plan, report as mc_report
 from ..runner import chunk_jobs, concatenate
 from ..task import Task, load_task
 
@@ -114,7 +114,7 @@ class Case:
     plan: Plan | None = None
     failure: str = ""
     mc: dict[str, dict[str, tuple[float, float, float]]] = field(default_factory=dict)  # kind -> score -> rms, CI
-    agrees: dict[str, bool | None] = field(default_factory=dict)  # score -> MC (filtered noise) agrees
+    agrees: dict[str, str | None] = field(default_factory=dict)  # score -> MC (filtered noise) verdict
 
     def predicted(self, score: str) -> float:
         return self.plan.prediction.rms(score)
@@ -316,7 +316,7 @@ COLUMNS = [
     "mc_noise",
     "mc_noise_low",
     "mc_noise_high",
-    "agrees",
+    "verdict",
     "mc_sines",
     "mc_sines_low",
     "mc_sines_high",
@@ -395,16 +395,17 @@ def write_outputs(cases: list[Case], out: Path) -> list[Path]:
             sines = c.mc.get("sum_of_sines", {}).get(s)
             md.append(
                 f"| {c.condition.label} | {s} | {c.predicted(s):.3g} | {noise[0]:.3g} [{noise[1]:.3g}, {noise[2]:.3g}] "
-                f"| {'yes' if c.agrees[s] else 'NO'} | "
+                f"| {VERDICT_WORD[c.agrees[s]]} | "
                 + ("-" if sines is None else f"{sines[0]:.3g} [{sines[1]:.3g}, {sines[2]:.3g}]")
                 + " |"
             )
     verdicts = [v for c in flown for v in c.agrees.values()]
     md += [
         "",
-        f"{sum(not v for v in verdicts)} of {len(verdicts)} scores outside their 95 % CI and {100 * TOLERANCE:g} % "
+        f"{verdicts.count(DISAGREES)} of {len(verdicts)} scores outside their 95 % CI and {100 * TOLERANCE:g} % "
         "of the prediction: about 5 % are expected by chance, and they come in groups (one seed for every condition "
-        "gives neighbouring conditions the same luck).",
+        f"gives neighbouring conditions the same luck); {verdicts.count(UNDECIDED)} undecided (a CI wider than the "
+        f"{100 * TOLERANCE:g} % band).",
     ]
     written = [out / "hover.md", out / "hover.csv"]
     complete = len(flown) == len(cases) and {c.condition.number for c in cases if not c.condition.vestibular} == set(

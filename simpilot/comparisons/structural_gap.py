@@ -27,7 +27,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..errors import NumericalError
-from ..montecarlo import RUN_IN_VARIANCE_FRACTION, ScoreCheck
+from ..montecarlo import AGREES, RUN_IN_VARIANCE_FRACTION, VERDICT_WORD, ScoreCheck
 from ..pilots.structural.block import StructuralAxesPilot, StructuralPilot
 from ..pilots.structural.design import design
 from ..pilots.structural.model import StructuralAxis, StructuralModel
@@ -187,7 +187,7 @@ def _ratio(x: float | None, ref: float) -> str:
 
 
 def _agrees(row: Row, x: float | None) -> str:
-    return "-" if x is None else ("yes" if row.check().agrees(x, TOLERANCE) else "no")
+    return VERDICT_WORD[row.check().against(x, TOLERANCE)]
 
 
 def write_outputs(rows: list[Row], out: Path) -> list[Path]:
@@ -211,7 +211,7 @@ def write_outputs(rows: list[Row], out: Path) -> list[Path]:
              "loop (Eqs 6-7, log-magnitude and phase averaged) with the remnant closure; mean_df = the loop closed "
              "by (1 - P1) Y_p0 + P1 Y_p1, remnant as flown; switching = mean_df plus the switch's own injection "
              "z(t) w(t) as a remnant (`switching_prediction`). Differences are prediction / MC - 1; 'agrees' as "
-             f"`simpilot montecarlo` (in the CI or within {TOLERANCE:.0%}). Injection loop gain: Perron root of the "
+             f"`simpilot montecarlo` (in the CI or within {TOLERANCE:.0%}, the CI no wider than that band; else undecided). Injection loop gain: Perron root of the "
              "switching prediction's fixed point (remnant closure and injection; it amplifies by about 1 / (1 - gain)).", "",
              "| configuration | signal | hess | mean_df | switching | MC [95% CI] | hess | switching | hess agrees "
              "| switching agrees | loop gain |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -224,8 +224,8 @@ def write_outputs(rows: list[Row], out: Path) -> list[Path]:
     if scored:
         def median_abs(attr):
             return float(np.median([abs(np.log(getattr(r, attr) / r.mc)) for r in scored]))
-        n_h = sum(r.check().agrees(r.hess, TOLERANCE) for r in scored)
-        n_s = sum(r.check().agrees(r.switching, TOLERANCE) for r in scored)
+        n_h = sum(r.check().against(r.hess, TOLERANCE) == AGREES for r in scored)
+        n_s = sum(r.check().against(r.switching, TOLERANCE) == AGREES for r in scored)
         lines += ["", f"Over {len(scored)} scores with a switching prediction: hess agrees in {n_h}, switching in {n_s}; "
                   f"median |ln(pred / MC)| hess {median_abs('hess'):.3f}, mean_df {median_abs('mean_df'):.3f}, "
                   f"switching {median_abs('switching'):.3f}."]

@@ -34,6 +34,8 @@ class PilotKind:
     has_section: bool = True                                 # it needs a [pilots.<name>] table
     #: what `simpilot predict` prints of the designed pilot: (pilot, plant, variant) -> lines
     report: Callable[[Any, DesignPlant, str | None], list[str]] | None = None
+    #: why its runs have no remnant to fit the OCM's noises to ('' when they do: a person's, a noisy model's)
+    no_remnant: str = ""
 
 
 def _no_parameters(sec: Section, context: PilotContext, variant: str | None) -> None:
@@ -41,9 +43,11 @@ def _no_parameters(sec: Section, context: PilotContext, variant: str | None) -> 
 
 
 PILOTS = {
-    "none": PilotKind("hands off: every control at trim", _no_parameters, null.design, has_section=False),
+    "none": PilotKind("hands off: every control at trim", _no_parameters, null.design, has_section=False,
+                      no_remnant="it moves no control"),
     "crossover": PilotKind("McRuer's crossover model, one channel per axis (seed 002)", read_axes_parameters,
-                           crossover.design, report=crossover_report.report),
+                           crossover.design, report=crossover_report.report,
+                           no_remnant="its channels add no remnant, so the OCM's noise ratios have nothing to fit"),
     "ocm": PilotKind("the Optimal Control Model (Kleinman, Baron & Levison; seed 000)", read_parameters, ocm.design,
                      report=ocm_report.report),
     "structural": PilotKind("Hess's structural model, one switching channel per axis (seed 003)", read_settings,

@@ -70,8 +70,7 @@ class PersonPilot:
     def parameters(self) -> dict:
         config = self.stick_map.config
         return {"operator": self.operator, "input": self.stick.describe, "stick_file": config.path,
-                "stick_toml": config.text, "unmapped_controls": list(self.stick_map.unmapped),
-                "device_codes": DEVICE_CODES}
+                "stick_toml": config.text, "device_codes": DEVICE_CODES}
 
     def close(self) -> None:
         self.stick.close()

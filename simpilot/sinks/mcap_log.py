@@ -44,6 +44,7 @@ from mcap_protobuf.schema import register_schema
 
 from ..blocks import Pose, Stream
 from ..errors import ConfigError, SimpilotError, SimulationError
+from ..config import regular_file
 from .log_target import MCAP_MAGIC, PARTIAL_SUFFIX, LogTarget, place, sync_folder
 from .poses import POSES_TOPIC, WORLD_FRAME, FrameTransforms
 
@@ -396,8 +397,7 @@ def read_log(path: str | Path) -> RunLog:
     unfinished log (a ``.partial`` of a killed run, or a cut file) gives every complete chunk, with
     `recovered` saying so; `recover` makes a finalised log of it."""
     path = Path(path)
-    if not path.is_file():
-        raise SimpilotError(f"{path}: no such log")
+    regular_file(path, "a log", SimpilotError)
     try:
         rec = _read_records(path)
     except OSError as exc:
@@ -533,8 +533,7 @@ def stream_log(path: str | Path, replicas: slice | None = None) -> LogStream:
     read. A log that is not a finalised MCAP (cut short, a killed run's ``.partial``) raises LogReadError
     naming it."""
     path = Path(path)
-    if not path.is_file():
-        raise SimpilotError(f"{path}: no such log")
+    regular_file(path, "a log", SimpilotError)
     try:
         with open(path, "rb") as fh:
             if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
@@ -584,8 +583,7 @@ def recover(partial: str | Path) -> tuple[Path, RunLog]:
     partial = Path(partial)
     if partial.suffix != PARTIAL_SUFFIX:
         raise SimpilotError(f"{partial}: recover takes the NAME.mcap.partial an unfinished run left")
-    if not partial.is_file():
-        raise SimpilotError(f"{partial}: no such log")
+    regular_file(partial, "a log", SimpilotError)
     final = partial.with_name(partial.name.removesuffix(PARTIAL_SUFFIX))
     with open(partial, "rb") as held:
         try:

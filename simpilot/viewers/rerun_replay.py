@@ -78,9 +78,9 @@ class Replay:
             scene.send(block.time_s, ids, block.signals, block.poses)
             reach(self.recording, viewer, BLOCK_TIMEOUT_S)
 
-    def save(self, rrd: Path) -> Path:
-        """Write the replay to `rrd` (replaced if there): under a temporary name in the same folder, renamed
-        once complete, so that a failure leaves no half-written file."""
+    def save(self, rrd: Path, overwrite: bool = False) -> Path:
+        """Write the replay to `rrd` (an existing file only with `overwrite`): under a temporary name in the same
+        folder, renamed once complete, so that a failure leaves no half-written file."""
         rrd = Path(rrd)
         if rrd.suffix != ".rrd":
             raise SimpilotError(f"{rrd}: a Rerun recording's name ends in .rrd")
@@ -88,7 +88,13 @@ class Replay:
             raise SimpilotError(f"{rrd}: {'a folder' if rrd.is_dir() else f'no such folder {rrd.parent}'}")
         if rrd.resolve() == self.log.resolve():
             raise SimpilotError(f"{rrd}: the log itself; write the recording to another name")
+        if rrd.exists() and not overwrite:
+            raise SimpilotError(f"{rrd} exists (--overwrite replaces it)")
         scratch = rrd.with_name(f".{rrd.name}.{uuid.uuid4().hex[:8]}.partial")
+        try:  # the folder must take a file before Rerun is handed it
+            os.close(os.open(scratch, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+        except OSError as exc:
+            raise SimpilotError(f"{rrd}: cannot write in {rrd.parent} ({exc.strerror or exc})") from None
         try:
             self.recording.save(scratch, default_blueprint=self.blueprint)
             self._send(str(scratch))

@@ -60,7 +60,7 @@ from .block import design
 from .reading import read_parameters
 
 #: forward-difference steps of the Jacobian: large against the noise fixed point's tolerance (1e-6 in log
-#: intensity), small against the curvature of the predictions
+#: intensity: `solver.FIXED_POINT_TOL`), small against the curvature of the predictions
 DB_STEP, ATTENTION_STEP = 0.05, 0.005
 DELAY_BOUNDS_S = (0.05, 0.5)
 RATIO_BOUNDS_DB = (-40.0, 0.0)
@@ -68,6 +68,11 @@ ATTENTION_BOUNDS = (0.02, 0.98)
 #: a ratio's bounds reach this far past a task value that lies outside RATIO_BOUNDS_DB
 RATIO_MARGIN_DB = 10.0
 LEVEL = 0.95
+
+
+#: the parameters every fit has (`--fix NAME` holds one); tasks with several attention groups add one
+#: ``attention_GROUP`` per group but the last (the shares sum to the task's total)
+FITTED = ("observation_noise_ratio_db", "motor_noise_ratio_db", "delay_s")
 
 
 @dataclass(frozen=True)
@@ -93,9 +98,8 @@ class OcmRunModel:
         shown = {d.get("attention_group") for d in self._data.get("displays", []) if d.get("name") in task.displays}
         self._groups = [g for g in attention if g in shown]
         self._attention_total = sum(attention[g] for g in self._groups)
-        params = [Parameter("observation_noise_ratio_db", "dB", self._data["observation_noise_ratio_db"], RATIO_BOUNDS_DB),
-                  Parameter("motor_noise_ratio_db", "dB", self._data["motor_noise_ratio_db"], RATIO_BOUNDS_DB),
-                  Parameter("delay_s", "s", self._data["delay_s"], DELAY_BOUNDS_S)]
+        units, bounds = ("dB", "dB", "s"), (RATIO_BOUNDS_DB, RATIO_BOUNDS_DB, DELAY_BOUNDS_S)
+        params = [Parameter(name, unit, self._data[name], bound) for name, unit, bound in zip(FITTED, units, bounds)]
         params = [Parameter(p.name, p.unit, p.nominal, (min(p.bounds[0], p.nominal - RATIO_MARGIN_DB), p.bounds[1]))
                   if p.unit == "dB" else p for p in params]
         left = self._attention_total

@@ -52,6 +52,8 @@ from ...signals import Signal
 MIN_THRESHOLD_GAIN = 1e-4
 #: the noise fixed point's secant steps: the smallest residual slope trusted, the largest step in log intensity
 MIN_RESIDUAL_SLOPE, MAX_LOG_STEP = 0.05, 2.0
+#: the noise fixed point stops when no log intensity changes by this much: the design is known to about it
+FIXED_POINT_TOL = 1e-6
 
 
 class OcmError(NumericalError):
@@ -297,8 +299,8 @@ def solve_control(model: StateSpace, params: OcmParameters) -> tuple[np.ndarray,
     return L_star, T_N, np.exp(sol.x)
 
 
-def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float = 1e-6, max_iter: int = 200,
-          damping: float = 0.5, tick_s: float | None = None) -> OcmSolution:
+def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float = FIXED_POINT_TOL,
+          max_iter: int = 200, damping: float = 0.5, tick_s: float | None = None) -> OcmSolution:
     """Solve the steady-state OCM for the system `model` driven by white noise of intensity W
     (its E columns); raises OcmError naming the cause when it cannot. `tick_s`: the dt of the loop that
     will realise it (the common cue delay is then whole ticks, `perceived_model`)."""

@@ -7,6 +7,7 @@ FGTrim and FGLinearization do.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,21 @@ LOG = _Collect() if jsbsim else None
 ROTATIONAL_INTEGRATOR = 4
 
 
+def _no_aircraft(aircraft: str, why: str = "") -> ConfigError:
+    root = os.path.join(jsbsim.get_default_root_dir(), "aircraft")
+    known = sorted(d for d in os.listdir(root) if os.path.isfile(os.path.join(root, d, f"{d}.xml")))
+    return ConfigError(f"JSBSim has no aircraft {aircraft!r}{did_you_mean(aircraft, known)}"
+                       f"{': ' + why if why else ''}; bundled: {', '.join(known)}")
+
+
+def check_aircraft(aircraft: str) -> None:
+    """Refuse an aircraft name JSBSim does not bundle (one that is drawn, not flown, is never loaded)."""
+    if jsbsim is None:
+        raise ConfigError("the JSBSim vehicle needs the 'jsbsim' package: pip install jsbsim")
+    if not os.path.isfile(os.path.join(jsbsim.get_default_root_dir(), "aircraft", aircraft, f"{aircraft}.xml")):
+        raise _no_aircraft(aircraft)
+
+
 def make_fdm(aircraft: str, dt_s: float):
     """A JSBSim FDM of a bundled aircraft, stepping dt_s, printing nothing, its fuel frozen (the mass stays the
     trimmed one, as the linearisation's and the study's steady state: the A-4 burns ~1 lb/s, which alone
@@ -73,11 +89,7 @@ def make_fdm(aircraft: str, dt_s: float):
     else:
         why = ""
     if not ok:
-        import os
-        root = os.path.join(fdm.get_root_dir(), "aircraft")
-        known = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))
-        raise ConfigError(f"JSBSim has no aircraft {aircraft!r}{did_you_mean(aircraft, known)}"
-                          f"{': ' + why if why else ''}; bundled: {', '.join(known)}")
+        raise _no_aircraft(aircraft, why)
     fdm.set_dt(dt_s)
     fdm["propulsion/fuel_freeze"] = 1
     fdm["simulation/integrator/rate/rotational"] = ROTATIONAL_INTEGRATOR

@@ -15,6 +15,7 @@ from pathlib import Path
 from ...config import Section, read_toml
 from ...errors import ConfigError
 from ...signals import Signal
+from .fdm import check_aircraft
 from .trim import Condition
 from .vehicle import ControlGain, JsbsimVehicle, Limits, PursuitSpec
 
@@ -89,6 +90,10 @@ def load_pursuit_file(path: str | Path) -> PursuitSpec:
     fdm.accept("source")
     lim.accept("source")
     root.refuse_unknown()
+    try:
+        check_aircraft(spec.target_aircraft)
+    except ConfigError as exc:
+        raise ConfigError(f"{tgt.where}: {exc}") from None
     return spec
 
 

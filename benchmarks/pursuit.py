@@ -6,7 +6,7 @@ scores accumulated, no log. "Per instance" = simulated seconds each FDM advances
 (n_replicas x duration / wall). The bare figure steps the same number of trimmed FDMs the same number
 of times with nothing else, in the same process, right after the run.
 
-    python benchmarks/jsbsim.py [--duration 30] [--replicas 1 10 50] [--mc-replicas 8]
+    python benchmarks/pursuit.py [--duration 30] [--replicas 1 10 50] [--mc-replicas 8]
 """
 
 from __future__ import annotations
@@ -17,8 +17,6 @@ import sys
 import time
 from pathlib import Path
 
-if Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
-    del sys.path[0]  # this script's folder would shadow the jsbsim package with this file
 
 from simpilot.loop import Loop  # noqa: E402
 from simpilot.runner import run_scores  # noqa: E402

@@ -61,7 +61,7 @@ its own).
 
 The timings are of a shared machine: other work on it shows as noise, mostly in the 2-worker figures.
 
-    python benchmarks/distributed.py [--workers 1 2] [--chunks 8] [--f14-replicas 25] [--f14-duration S]
+    python benchmarks/executors.py [--workers 1 2] [--chunks 8] [--f14-replicas 25] [--f14-duration S]
         [--jsbsim-replicas 4] [--jsbsim-duration 50] [--noop-jobs 300] [--tiny-jobs 40] [--repeats 3]
         [--f14-campaign 9 200] [--jsbsim-campaign 12 100] [--scheduler tcp://HOST:8786]
 
@@ -75,7 +75,7 @@ allocated core, then this script with --scheduler (it measures that cluster besi
     .venv/bin/dask scheduler --port 8786 --no-dashboard &
     srun .venv/bin/dask worker tcp://$(hostname):8786 --nthreads 1 --no-dashboard &
     sleep 60   # the workers connect
-    .venv/bin/python benchmarks/distributed.py --scheduler tcp://$(hostname):8786
+    .venv/bin/python benchmarks/executors.py --scheduler tcp://$(hostname):8786
 """
 
 from __future__ import annotations
@@ -89,8 +89,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-if Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
-    del sys.path[0]  # this script's folder would shadow the distributed and jsbsim packages with its scripts
 
 from threadpoolctl import threadpool_info, threadpool_limits
 
