@@ -152,15 +152,15 @@ def plan(task: Task, pilot_name: str, run_in_s: float | None = None, window_s: f
         pilot = task.make_pilot(pilot_name)
         pred = pilot.predict(task.plant)
     decay = None if pred is None else pred.slowest_decay_per_s
-    linear = task.make_vehicle().linear
-    if run_in_s is not None and decay and linear and run_in_s > (settled := settled_after_s(decay)):
+    # a nonlinear vehicle flies the task's run: its long-run motion is not the linear loop's
+    settles = decay is not None and np.isfinite(decay) and task.make_vehicle().linear
+    if run_in_s is not None and settles and run_in_s > (settled := settled_after_s(decay)):
         raise SimulationError(f"a run-in of {run_in_s:g} s: the loop's slowest mode (decaying at {decay:.4g} 1/s) has "
                               f"settled to the arithmetic's precision after {settled:.4g} s; a longer run-in changes "
                               "nothing")
     if run_in_s is None:
         run_in_s = task.run_in_s
-        # a nonlinear vehicle flies the task's run: its long-run motion is not the linear loop's
-        if decay is not None and linear:
+        if settles:
             run_in_s = max(run_in_s, np.log(1 / RUN_IN_VARIANCE_FRACTION) / (2 * decay))
         run_in_s = float(np.ceil(run_in_s / task.dt_s) * task.dt_s)
     window = task.measurement_s if window_s is None else window_s

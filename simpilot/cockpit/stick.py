@@ -90,24 +90,21 @@ class StickMap:
             raise ConfigError(f"{config.path}: no axis drives the task's control{'s' if len(unmapped) > 1 else ''} "
                               f"{', '.join(unmapped)} (it flies {', '.join(controls)}); give each an [[axes]] entry "
                               f"in a stick file (--stick FILE), e.g. control = {unmapped[0]!r}, axis = \"slider\"")
-        mapped = [(i, by_control[c]) for i, c in enumerate(controls)]
-        self._columns = np.array([i for i, _ in mapped])
-        self.axes = np.array([a.axis for _, a in mapped])
-        self._scale = np.array([(-1.0 if a.invert else 1.0) * a.full_scale for _, a in mapped])
-        self._dead = np.array([a.dead_band for _, a in mapped])
+        mapped = [by_control[c] for c in controls]  # in the task's order
+        self.axes = np.array([a.axis for a in mapped])
+        self._scale = np.array([(-1.0 if a.invert else 1.0) * a.full_scale for a in mapped])
+        self._dead = np.array([a.dead_band for a in mapped])
         self.n_axes = int(self.axes.max()) + 1  # a device needs at least this many
 
     def apply(self, raw: np.ndarray) -> np.ndarray:
         """Controls (in) from the device's raw axes (at least `n_axes` of them, each clipped to [-1, 1])."""
         r = np.clip(raw[self.axes], -1.0, 1.0)
-        out = np.zeros(len(self.controls))
-        out[self._columns] = self._scale * np.sign(r) * np.maximum(np.abs(r) - self._dead, 0.0) / (1 - self._dead)
-        return out
+        return self._scale * np.sign(r) * np.maximum(np.abs(r) - self._dead, 0.0) / (1 - self._dead)
 
     def raw(self, controls_in: np.ndarray) -> np.ndarray:
         """The raw axes (`n_axes`, clipped to [-1, 1]) that `apply` maps to `controls_in`: its inverse, outside
         the dead band (zero stays at centre)."""
-        x = controls_in[self._columns] / self._scale
+        x = controls_in / self._scale
         out = np.zeros(self.n_axes)
         out[self.axes] = np.clip(np.sign(x) * (self._dead + (1 - self._dead) * np.abs(x)) * (x != 0), -1.0, 1.0)
         return out
