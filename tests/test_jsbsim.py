@@ -86,6 +86,9 @@ def test_line_of_sight_hand_cases():
     assert mu_rate == pytest.approx(-0.1) and lam_rate == pytest.approx(0.0)
     _, _, _, mu_rate, lam_rate = line_of_sight(np.array([1000.0, 20.0, 0.0]), np.zeros(3), np.array([0.1, 0.0, 0.0]))
     assert mu_rate == pytest.approx(0.1 * 0.02) and lam_rate == pytest.approx(0.0)
+    # and mu into lambda (lambda' = ... - P mu): the displaced sight of the structural rule's step 5
+    _, _, _, mu_rate, lam_rate = line_of_sight(np.array([1000.0, 0.0, -20.0]), np.zeros(3), np.array([0.1, 0.0, 0.0]))
+    assert lam_rate == pytest.approx(-0.1 * 0.02) and mu_rate == pytest.approx(0.0)
     # the exact rates against finite differences of the definitions, and against Appendix A's first-order form
     rng = np.random.default_rng(3)
     for _ in range(20):

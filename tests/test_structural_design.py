@@ -13,7 +13,8 @@ from simpilot.pilots.structural.block import StructuralAxesPilot, StructuralPilo
 from simpilot.pilots.structural.model import StructuralModel, critical_gains, frozen_system
 from simpilot.pilots.structural.prediction import averaged_prediction
 from simpilot.pilots.structural.reading import read_cases
-from simpilot.pilots.structural.rule import DesignRule, design_axis, element_plant, stable_gain_ranges
+from simpilot.pilots.structural.rule import (AxisPlant, DesignRule, SightRotation, design_axis, displaced_plants,
+                                            element_plant, intersection, stable_gain_ranges)
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.statistics import mean_ci
 from simpilot.task import load_task
@@ -101,6 +102,45 @@ def test_stated_margins_are_kept_or_the_design_refused(rows):
         design_axis(plant, {2: by_k[2]}, DT, DesignRule(min_gain_margin_db=gm_db + 0.5, T1_ladder=(0,)))
     with pytest.raises(NumericalError, match="phase margin"):
         design_axis(plant, {2: by_k[2]}, DT, DesignRule(min_phase_margin_deg=d.phase_margin_deg + 1, T1_ladder=(0,)))
+
+
+def test_intersection_of_gain_ranges():
+    assert intersection([[(0.0, 1.0), (2.0, np.inf)], [(0.5, 3.0)]]) == [(0.5, 1.0), (2.0, 3.0)]
+    assert intersection([[(0.0, 1.0)], [(1.0, 2.0)]]) == []
+
+
+def test_displaced_plants_narrow_the_gains_to_what_holds_on_every_member(rows):
+    """Rule step 5: a design with a family keeps its gains inside the stable range on each member; a member
+    with twice the plant's gain lowers K_e's upper limit by half and the design with it."""
+    by_k, by_name = rows
+    plant = element_plant(by_name["K/s^2"].element, DT)
+    doubled = AxisPlant("2x", dataclasses.replace(plant.discrete, C=2 * plant.discrete.C), plant.Y_c)
+    alone = design_axis(plant, by_k, DT)
+    both = design_axis(plant, by_k, DT, displaced=(doubled,))
+    assert both.K_e_range[1] == pytest.approx(alone.K_e_range[1] / 2, rel=3e-3)
+    assert both.params.K_e < alone.params.K_e
+    for member in (plant, doubled):
+        for position, gain in ((0, both.params.K_e), (1, both.params.K_edot)):
+            unit = frozen_system(StructuralModel(dataclasses.replace(both.params, K_e=both.sign, K_edot=both.sign)),
+                                 position, DT)
+            assert any(lo < abs(gain) < hi for lo, hi in stable_gain_ranges(member, unit, DT, DesignRule()))
+
+
+def test_displaced_sight_rows_on_the_f14(task):
+    """The azimuth display gains -e_0 roll and the elevation display +a_0 roll (rad), for +-displacement."""
+    plant, dt = task.plant, task.dt_s
+    sight = SightRotation("lambda_deg", "mu_error_deg", "phi_deg", 8.0)
+    names = plant.discrete(dt).names
+    C = plant.discrete(dt).C_v
+    roll = C[names.index("phi_deg")]
+    for display, sign in (("lambda_deg", -1.0), ("mu_error_deg", 1.0)):
+        family = displaced_plants(plant, display, "delta_ap_in", dt, sight)
+        assert len(family) == 2
+        for member, d in zip(family, (8.0, -8.0)):
+            np.testing.assert_allclose(member.discrete.C[0], C[names.index(display)] + sign * np.deg2rad(d) * roll)
+    assert displaced_plants(plant, "mu_error_rate_deg_s", "delta_ep_in", dt, sight) == ()
+    with pytest.raises(ConfigError, match="roll signal 'bank_deg' is not a linear signal"):
+        displaced_plants(plant, "lambda_deg", "delta_ap_in", dt, dataclasses.replace(sight, roll="bank_deg"))
 
 
 def test_the_running_remnant_scaling_is_bounded(rows):
@@ -233,6 +273,10 @@ def test_f14_flies_with_the_structural_pilot(task, f14_pilot):
      "not one of the task's displays"),
     ('table = "hess_table1.toml"', 'table = "missing.toml"', "missing.toml"),
     ('rate_gain_fraction = 0.95', 'rate_gain_fraction = -1', "rate_gain_fraction"),
+    ('rate_gain_fraction = 0.95', 'rate_gain_fraction = 0.95\n[pilots.structural.sight]\nazimuth = "lambda"\n'
+     'elevation = "mu_error_deg"\nroll = "phi_deg"\ndisplacement_deg = 8.0', "azimuth 'lambda' is not a display"),
+    ('rate_gain_fraction = 0.95', 'rate_gain_fraction = 0.95\n[pilots.structural.sight]\nazimuth = "lambda_deg"\n'
+     'elevation = "mu_error_deg"\nroll = "phi_deg"\ndisplacement = 8.0', "displacement"),
 ])
 def test_bad_structural_sections(tmp_path, old, new, match):
     path = write_variant(tmp_path, TASK, old, new)

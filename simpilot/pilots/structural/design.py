@@ -13,14 +13,16 @@ from .block import StructuralAxesPilot, StructuralPilot
 from .model import StructuralModel
 from .prediction import averaged_prediction
 from .reading import StructuralSettings
-from .rule import axis_plant, design_axis
+from .rule import axis_plant, design_axis, displaced_plants
 
 
 def design(plant: DesignPlant, settings: StructuralSettings, dt: float) -> StructuralAxesPilot:
     """Each axis designed by the rule; each remnant scaled by the running error variance from its
     averaged-loop closure value, or held at the remnant-free variance where there is no closure; the
     loop checked in every combination of held switch positions."""
-    designs = [(display, control, design_axis(axis_plant(plant, display, control, dt), settings.rows, dt, settings.rule))
+    rule = settings.rule
+    designs = [(display, control, design_axis(axis_plant(plant, display, control, dt), settings.rows, dt, rule,
+                                              displaced_plants(plant, display, control, dt, rule.sight)))
                for display, control in settings.axes]
     switching = dict(dwell_1_s=settings.dwell_1_s, dwell_0_min_s=settings.dwell_0_min_s)
     time_constant = settings.remnant_variance_time_constant_s

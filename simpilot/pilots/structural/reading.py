@@ -11,7 +11,7 @@ from ...config import Section, check_number, read_toml
 from ...errors import ConfigError
 from ..context import PilotContext, no_variant, read_axes
 from .model import ControlledElement, HessCase, StructuralParameters, auto_gain, polynomial
-from .rule import DesignRule
+from .rule import DesignRule, SightRotation
 
 
 def read_cases(path: str | Path) -> tuple[list[HessCase], dict]:
@@ -85,6 +85,21 @@ def _dwell(sec: Section) -> tuple[float, float]:
     return lo, hi
 
 
+def _sight(sec: Section, context: PilotContext) -> SightRotation:
+    """``[sight]``: the displays whose axes the sight's roll couples, the roll signal, and the other axis's
+    target displacement the gains must tolerate (`rule.SightRotation`, rule step 5)."""
+    sec.accept("source")
+    names = {key: sec.string(key) for key in ("azimuth", "elevation")}
+    for key, name in names.items():
+        if name not in context.displays:
+            raise ConfigError(f"{sec.where}: {key} {name!r} is not a display of the task; it has: "
+                              f"{', '.join(context.displays)}")
+    sight = SightRotation(names["azimuth"], names["elevation"], sec.string("roll"),
+                          sec.number("displacement_deg", positive=True))
+    sec.refuse_unknown()
+    return sight
+
+
 @dataclass(frozen=True)
 class StructuralSettings:
     """What a task says of its structural pilot: the design rule and Table rows, the axes, the switch."""
@@ -124,6 +139,7 @@ def read_settings(sec: Section, context: PilotContext, variant: str | None = Non
         min_crossover_rad_s=sec.number("min_crossover_rad_s", DesignRule.min_crossover_rad_s, nonnegative=True),
         min_gain_margin_db=sec.number("min_gain_margin_db", DesignRule.min_gain_margin_db, nonnegative=True),
         min_phase_margin_deg=sec.number("min_phase_margin_deg", DesignRule.min_phase_margin_deg, nonnegative=True),
+        sight=_sight(sec.section("sight"), context) if sec.has("sight") else None,
     )
     return StructuralSettings(
         rule=rule, rows=read_rows(sec), axes=axes, dwell_1_s=_dwell(sec),

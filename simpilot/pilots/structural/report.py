@@ -14,7 +14,9 @@ def report(pilot: StructuralAxesPilot, plant: DesignPlant, variant: str | None) 
         lines += [
             f"    {d.plant}: Table row {d.row!r} (k = {p.k}), sign {d.sign:+d}, T1 {p.T1_s:g} s, K2 {p.K2:g}, P1 {p.P1:g}",
             f"      K_e {p.K_e:.4g} (stable {d.K_e_range[0]:.4g}..{d.K_e_range[1]:.4g}), K_edot {p.K_edot:.4g} "
-            f"(stable {d.K_edot_range[0]:.4g}..{d.K_edot_range[1]:.4g}), equivalent gain K_p {d.equivalent_gain:.4g}",
+            f"(stable {d.K_edot_range[0]:.4g}..{d.K_edot_range[1]:.4g}"
+            + (f"; both ranges hold with the target displaced {', '.join(d.displaced)} on the other axis" if d.displaced else "")
+            + f"), equivalent gain K_p {d.equivalent_gain:.4g}",
             f"      averaged loop: crossover {d.crossover_rad_s:.3g} rad/s, phase margin {d.phase_margin_deg:.1f} deg, "
             f"plant slope there {d.slope:.2f}",
             f"      remnant: B_ii {pred.B[i, i]:.3g}, scaled by "

@@ -21,6 +21,13 @@ stability limit that row has on its own element:
    smallest |j| wins, then the sign that matches Re[Y_c(j w_c) (j w_c)^k], then the highest
    crossover (the pilot takes the widest-band strategy that stays stable).
 4. The remnant's K is the equivalent gain K_p = |Y_c(j w_c)| w_c^k.
+5. (`DesignRule.sight`) The gains' stable ranges hold on the displaced-sight family too: rolling a sight by
+   delta about its boresight moves a target at (azimuth a, elevation e) to (a - e delta, e + a delta), so a
+   target displaced by e_0 in elevation adds -e_0 delta to the azimuth display's response to the stick (and
+   a_0 delta to the elevation's). Linearised about the centred sight this term vanishes; it is the other
+   axis's error that sets it, and at e_0 of a few degrees it changes the azimuth loop's gain near crossover
+   by a factor of order one (the A-4's bank response: issue 26). Step 2's ranges are intersected over the
+   nominal plant and its displacements +-displacement_deg (delta taken as the roll signal's perturbation).
 """
 
 from __future__ import annotations
@@ -35,11 +42,22 @@ from scipy import signal
 
 from ...analysis import loop_margins
 from ...closed_loop import element_response
-from ...errors import NumericalError
+from ...errors import ConfigError, NumericalError
 from ...linear.discrete import DiscreteSystem, feedback, growth_rate
 from ...linear.statespace import zoh
 from ...plant import DesignPlant
 from .model import ControlledElement, HessCase, StructuralModel, StructuralParameters, frozen_system
+
+
+@dataclass(frozen=True)
+class SightRotation:
+    """The sight whose roll couples its axes (rule step 5): its azimuth and elevation displays, the roll
+    (bank) signal, and the displacement of the target the gains must tolerate on the other axis."""
+
+    azimuth: str
+    elevation: str
+    roll: str
+    displacement_deg: float
 
 
 @dataclass(frozen=True)
@@ -51,6 +69,7 @@ class DesignRule:
     min_phase_margin_deg: float = 0.0  # a stated floor on the averaged loop's phase margin
     T1_ladder: tuple[int, ...] = (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6)
     gain_grid: tuple[float, float, int] = (1e-4, 1e3, 71)  # log-spaced scan before bisection
+    sight: SightRotation | None = None  # step 5: the displaced-sight family the gains must also hold
 
 
 @dataclass(frozen=True)
@@ -81,6 +100,7 @@ class AxisDesign:
     slope: float
     K_e_range: tuple[float, float]
     K_edot_range: tuple[float, float]
+    displaced: tuple[str, ...] = ()  # the family's other plants, on which the ranges hold too (step 5)
 
     def element(self) -> ControlledElement:
         """K_p / s^k: the equivalent element whose gain scales the remnant."""
@@ -136,6 +156,20 @@ def stable_gain_ranges(plant: AxisPlant, unit: DiscreteSystem, dt: float, rule: 
     return ranges
 
 
+def intersection(range_sets: list[list[tuple[float, float]]]) -> list[tuple[float, float]]:
+    """The gains in a range of every set (each set a union of disjoint ranges)."""
+    common = [(0.0, np.inf)]
+    for ranges in range_sets:
+        common = [(max(a, c), min(b, d)) for a, b in common for c, d in ranges if max(a, c) < min(b, d)]
+    return sorted(common)
+
+
+def family_gain_ranges(plants: tuple[AxisPlant, ...], unit: DiscreteSystem, dt: float,
+                       rule: DesignRule) -> list[tuple[float, float]]:
+    """The gains for which the loop is stable on every plant of the family."""
+    return intersection([stable_gain_ranges(p, unit, dt, rule) for p in plants])
+
+
 def row_gain_margin(row: HessCase, dt: float, rule: DesignRule) -> float:
     """K_hi / K_e of a Table row on its own element (upper limit of the stable range holding K_e)."""
     ranges = stable_gain_ranges(element_plant(row.element, dt), _unit(row.params, 0, dt, 1), dt, rule)
@@ -145,8 +179,11 @@ def row_gain_margin(row: HessCase, dt: float, rule: DesignRule) -> float:
     raise NumericalError(f"Table row {row.name}: its own switch-0 loop is not stable with finite gain margin")
 
 
-def design_axis(plant: AxisPlant, rows: dict[int, HessCase], dt: float, rule: DesignRule = DesignRule()) -> AxisDesign:
-    """The structural pilot for `plant` by the rule in this module's docstring."""
+def design_axis(plant: AxisPlant, rows: dict[int, HessCase], dt: float, rule: DesignRule = DesignRule(),
+                displaced: tuple[AxisPlant, ...] = ()) -> AxisDesign:
+    """The structural pilot for `plant` by the rule in this module's docstring, its gains also stable on the
+    `displaced` plants (step 5; `displaced_plants`)."""
+    family = (plant,) + tuple(displaced)
     w = np.logspace(-2, 2, 2000)
     Yc = plant.Y_c(w)
     slope = -np.gradient(np.log(np.abs(Yc)), np.log(w))
@@ -161,8 +198,8 @@ def design_axis(plant: AxisPlant, rows: dict[int, HessCase], dt: float, rule: De
             row = rows[k]
             params = dataclasses.replace(row.params, T1_s=row.params.T1_s * 2.0**j)
             label = f"k={k} sign={sign:+d} T1={params.T1_s:.3g} s"
-            r0 = [r for r in stable_gain_ranges(plant, _unit(params, 0, dt, sign), dt, rule) if np.isfinite(r[1])]
-            r1 = stable_gain_ranges(plant, _unit(params, 1, dt, sign), dt, rule) if r0 else []
+            r0 = [r for r in family_gain_ranges(family, _unit(params, 0, dt, sign), dt, rule) if np.isfinite(r[1])]
+            r1 = family_gain_ranges(family, _unit(params, 1, dt, sign), dt, rule) if r0 else []
             if not r1:
                 tried.append(f"{label}: a switch position has no stable gain")
                 continue
@@ -194,7 +231,7 @@ def design_axis(plant: AxisPlant, rows: dict[int, HessCase], dt: float, rule: De
             matches = np.sign((y * (1j * wc) ** k).real) == sign
             found.append(((not matches, -wc), AxisDesign(
                 plant.name, row.name, p, float(abs(y) * wc**k), sign, float(wc), mg.phase_margin_deg, sl,
-                (float(lo), float(hi)), (float(lo1), float(hi1)))))
+                (float(lo), float(hi)), (float(lo1), float(hi1)), tuple(d.name for d in displaced))))
         if found:
             return min(found, key=lambda f: f[0])[1]
     raise NumericalError(f"{plant.name}: no structural-model design satisfies the rule ({'; '.join(tried[:8])})")
@@ -204,3 +241,25 @@ def axis_plant(plant: DesignPlant, display: str, control: str, dt: float) -> Axi
     """One display / control pair of the design plant (disturbance left out, other controls at zero)."""
     de = element_response(plant, display, control)
     return AxisPlant(f"{display}/{control}", plant.control_to([display], [control], dt), lambda w: -de(w))
+
+
+def displaced_plants(plant: DesignPlant, display: str, control: str, dt: float,
+                     sight: SightRotation | None) -> tuple[AxisPlant, ...]:
+    """Step 5's family for one axis: the display's map with the target displaced by +-displacement_deg on the
+    other sight axis, display' = display -+ e_0 roll (azimuth) or display +- a_0 roll (elevation), e_0 and a_0
+    in rad; empty for an axis that is not one of the sight's or without a sight."""
+    if sight is None or display not in (sight.azimuth, sight.elevation):
+        return ()
+    known = plant.discrete(dt).names
+    if sight.roll not in known:
+        raise ConfigError(f"the structural pilot's sight: roll signal {sight.roll!r} is not a linear signal of the "
+                          f"design plant; it has: {', '.join(known)}")
+    nominal = axis_plant(plant, display, control, dt)
+    s = plant.control_to([display, sight.roll], [control], dt)
+    sign = -1.0 if display == sight.azimuth else 1.0
+    plants = []
+    for d in (+1.0, -1.0):
+        C = s.C[:1] + sign * d * np.deg2rad(sight.displacement_deg) * s.C[1:]
+        plants.append(AxisPlant(f"{d * sight.displacement_deg:+g} deg",
+                                DiscreteSystem(s.Phi, s.G, C, s.D[:1]), nominal.Y_c))
+    return tuple(plants)
