@@ -100,6 +100,14 @@ def _band_integrals(psd: np.ndarray, edges: Sequence[float]) -> np.ndarray:
     return np.diff(marks, axis=0).T
 
 
+def _lines_by_band(omega_rad_s, mean_squares, edges: Sequence[float]) -> np.ndarray:
+    """Spectral lines (mean squares (n_lines, n) at omega_rad_s) summed into the bands: (n, n_bands)."""
+    mean_squares = np.asarray(mean_squares, float)
+    by_band = np.zeros((mean_squares.shape[1], len(edges) + 1))
+    np.add.at(by_band.T, np.searchsorted(np.asarray(edges), omega_rad_s), mean_squares)
+    return by_band
+
+
 def decompose(plant: DesignPlant, spectral: SpectralModel, predicted: dict[str, float],
               signals: Sequence[str], edges: Sequence[float] = BAND_EDGES_RAD_S) -> Decomposition:
     """The variance of each of `signals` (linear signals, controls and root sums of squares of them) by
@@ -111,11 +119,7 @@ def decompose(plant: DesignPlant, spectral: SpectralModel, predicted: dict[str, 
     if dist.sines is not None and not spectral.filtered_disturbance:
         Ts, _ = loop.transfers(dist.sines.omega_rad_s)
         lines = np.abs(np.einsum("fsd,fd->fs", Ts, dist.state_amplitudes)) ** 2 / 2  # (n_sines, n_signals)
-        band = np.searchsorted(np.asarray(edges), dist.sines.omega_rad_s)
-        by_band = np.zeros((lines.shape[1], len(edges) + 1))
-        for b, p in zip(band, lines):
-            by_band[:, b] += p
-        terms.append(("disturbance (sum of sines)", by_band))
+        terms.append(("disturbance (sum of sines)", _lines_by_band(dist.sines.omega_rad_s, lines, edges)))
     else:
         f = dist.filter
         H_x = f.state_responses(OMEGA)
@@ -123,9 +127,7 @@ def decompose(plant: DesignPlant, spectral: SpectralModel, predicted: dict[str, 
             psd = np.abs(np.einsum("fsd,fd->fs", T_d, H_x[:, :, k])) ** 2 * f.intensity
             terms.append(("disturbance" if H_x.shape[2] == 1 else f"disturbance w{k}", _band_integrals(psd, edges)))
     for forcing, response in loop.forcing_responses():  # the vehicle's known forcing: a line (or a constant)
-        by_band = np.zeros((len(loop.names), len(edges) + 1))
-        by_band[:, np.searchsorted(np.asarray(edges), forcing.omega_rad_s)] = forcing.mean_square(response)
-        terms.append((forcing.name, by_band))
+        terms.append((forcing.name, _lines_by_band([forcing.omega_rad_s], [forcing.mean_square(response)], edges)))
     for src in spectral.sources:
         psd = np.abs(np.einsum("fsm,fm->fs", T_n, src.amplitude)) ** 2
         terms.append((src.name, _band_integrals(psd, edges)))

@@ -13,8 +13,8 @@ from simpilot.pilots.structural.block import StructuralAxesPilot, StructuralPilo
 from simpilot.pilots.structural.model import StructuralModel, critical_gains, frozen_system
 from simpilot.pilots.structural.prediction import averaged_prediction
 from simpilot.pilots.structural.reading import read_cases
-from simpilot.pilots.structural.rule import (AxisPlant, DesignRule, SightRotation, design_axis, displaced_plants,
-                                            element_plant, intersection, stable_gain_ranges)
+from simpilot.pilots.structural.rule import (AxisPlant, DesignRule, SightRotation, axis_plant, design_axis,
+                                            displaced_plants, element_plant, intersection, stable_gain_ranges)
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.statistics import mean_ci
 from simpilot.task import load_task
@@ -134,13 +134,15 @@ def test_displaced_sight_rows_on_the_f14(task):
     C = plant.discrete(dt).C_v
     roll = C[names.index("phi_deg")]
     for display, sign in (("lambda_deg", -1.0), ("mu_error_deg", 1.0)):
-        family = displaced_plants(plant, display, "delta_ap_in", dt, sight)
+        family = displaced_plants(plant, axis_plant(plant, display, "delta_ap_in", dt), display, "delta_ap_in", dt, sight)
         assert len(family) == 2
         for member, d in zip(family, (8.0, -8.0)):
             np.testing.assert_allclose(member.discrete.C[0], C[names.index(display)] + sign * np.deg2rad(d) * roll)
-    assert displaced_plants(plant, "mu_error_rate_deg_s", "delta_ep_in", dt, sight) == ()
+    rate = axis_plant(plant, "mu_error_rate_deg_s", "delta_ep_in", dt)
+    assert displaced_plants(plant, rate, "mu_error_rate_deg_s", "delta_ep_in", dt, sight) == ()
+    azimuth = axis_plant(plant, "lambda_deg", "delta_ap_in", dt)
     with pytest.raises(ConfigError, match="roll signal 'bank_deg' is not a linear signal"):
-        displaced_plants(plant, "lambda_deg", "delta_ap_in", dt, dataclasses.replace(sight, roll="bank_deg"))
+        displaced_plants(plant, azimuth, "lambda_deg", "delta_ap_in", dt, dataclasses.replace(sight, roll="bank_deg"))
 
 
 def test_the_running_remnant_scaling_is_bounded(rows):

@@ -21,9 +21,11 @@ def design(plant: DesignPlant, settings: StructuralSettings, dt: float) -> Struc
     averaged-loop closure value, or held at the remnant-free variance where there is no closure; the
     loop checked in every combination of held switch positions."""
     rule = settings.rule
-    designs = [(display, control, design_axis(axis_plant(plant, display, control, dt), settings.rows, dt, rule,
-                                              displaced_plants(plant, display, control, dt, rule.sight)))
-               for display, control in settings.axes]
+    designs = []
+    for display, control in settings.axes:
+        nominal = axis_plant(plant, display, control, dt)
+        displaced = displaced_plants(plant, nominal, display, control, dt, rule.sight)
+        designs.append((display, control, design_axis(nominal, settings.rows, dt, rule, displaced)))
     switching = dict(dwell_1_s=settings.dwell_1_s, dwell_0_min_s=settings.dwell_0_min_s)
     time_constant = settings.remnant_variance_time_constant_s
 

@@ -243,23 +243,21 @@ def axis_plant(plant: DesignPlant, display: str, control: str, dt: float) -> Axi
     return AxisPlant(f"{display}/{control}", plant.control_to([display], [control], dt), lambda w: -de(w))
 
 
-def displaced_plants(plant: DesignPlant, display: str, control: str, dt: float,
+def displaced_plants(plant: DesignPlant, nominal: AxisPlant, display: str, control: str, dt: float,
                      sight: SightRotation | None) -> tuple[AxisPlant, ...]:
-    """Step 5's family for one axis: the display's map with the target displaced by +-displacement_deg on the
-    other sight axis, display' = display -+ e_0 roll (azimuth) or display +- a_0 roll (elevation), e_0 and a_0
-    in rad; empty for an axis that is not one of the sight's or without a sight."""
+    """Step 5's family for one axis (`nominal` its `axis_plant`): the display's map with the target displaced by
+    +-displacement_deg on the other sight axis, display' = display -+ e_0 roll (azimuth) or display +- a_0 roll
+    (elevation), e_0 and a_0 in rad; empty for an axis that is not one of the sight's or without a sight."""
     if sight is None or display not in (sight.azimuth, sight.elevation):
         return ()
     known = plant.discrete(dt).names
     if sight.roll not in known:
         raise ConfigError(f"the structural pilot's sight: roll signal {sight.roll!r} is not a linear signal of the "
                           f"design plant; it has: {', '.join(known)}")
-    nominal = axis_plant(plant, display, control, dt)
-    s = plant.control_to([display, sight.roll], [control], dt)
+    roll = plant.control_to([sight.roll], [control], dt).C
     sign = -1.0 if display == sight.azimuth else 1.0
-    plants = []
-    for d in (+1.0, -1.0):
-        C = s.C[:1] + sign * d * np.deg2rad(sight.displacement_deg) * s.C[1:]
-        plants.append(AxisPlant(f"{d * sight.displacement_deg:+g} deg",
-                                DiscreteSystem(s.Phi, s.G, C, s.D[:1]), nominal.Y_c))
-    return tuple(plants)
+    base = nominal.discrete
+    return tuple(AxisPlant(f"{d * sight.displacement_deg:+g} deg",
+                           DiscreteSystem(base.Phi, base.G, base.C + sign * d * np.deg2rad(sight.displacement_deg) * roll,
+                                          base.D), nominal.Y_c)
+                 for d in (+1.0, -1.0))
