@@ -166,8 +166,14 @@ def intersection(range_sets: list[list[tuple[float, float]]]) -> list[tuple[floa
 
 def family_gain_ranges(plants: tuple[AxisPlant, ...], unit: DiscreteSystem, dt: float,
                        rule: DesignRule) -> list[tuple[float, float]]:
-    """The gains for which the loop is stable on every plant of the family."""
-    return intersection([stable_gain_ranges(p, unit, dt, rule) for p in plants])
+    """The gains for which the loop is stable on every plant of the family (the members after one that leaves
+    none are not scanned)."""
+    common = [(0.0, np.inf)]
+    for p in plants:
+        common = intersection([common, stable_gain_ranges(p, unit, dt, rule)])
+        if not common:
+            break
+    return common
 
 
 def row_gain_margin(row: HessCase, dt: float, rule: DesignRule) -> float:
