@@ -29,7 +29,7 @@ _LOADED["delayed"] = load_task(SMALL, variant="predictor", overrides={"task.vehi
 _LOADED["lead"] = load_task(SMALL, variant="lead_predictor", overrides={"task.vehicle_delay_s": 0.3})
 TASKS = TASKS | {"delayed": SMALL, "lead": SMALL}
 #: (task, pilot) for every pilot each task defines
-#: (the A-4's structural pilot takes 4 s to design and is the same block as the F-14's; `compare nonlinear-gap` flies it;
+#: (the A-4's structural pilot takes 9 s to design and is the same block as the F-14's; `compare nonlinear-gap` flies it;
 #: behind a delay it takes seconds too: `compare delay` flies it)
 FLOWN = [(t, p) for t, task in _LOADED.items() for p, kind in PILOTS.items()
          if (not kind.has_section or task.pilots.has(p)) and (p != "structural" or t in ("f14", "small", "gust"))]
