@@ -8,6 +8,7 @@ Every option is checked when it is parsed; a usage error is one line too.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 import signal
@@ -16,19 +17,13 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .commands import compare, fit, fly, hq, info, montecarlo, predict, recover, replay, run
-from .comparisons import COMPARISON_HELP, COMPARISONS
-from .disturbances import KINDS as DISTURBANCE_KINDS
-from .campaign import parse_sweep
+from .catalogue import COMPARISON_HELP, DISTURBANCE_KINDS, ENV_SCHEDULER, FITTED_PARAMETERS, PILOT_KINDS, STICK_INPUTS
 from .errors import ConfigError, Interrupted, SimpilotError
-from .executors import ENV_SCHEDULER, parse_cluster
-from .cockpit.stick import INPUTS
-from .pilots import PILOTS
-from .pilots.ocm.fit import FITTED
 
-COMMANDS = {"run": run.main, "fly": fly.main, "replay": replay.main, "fit": fit.main, "info": info.main,
-            "montecarlo": montecarlo.main, "predict": predict.main, "compare": compare.main, "recover": recover.main,
-            "hq": hq.main}
+#: the commands, each a module of `simpilot.commands` with ``main(args) -> exit code``, imported when it runs
+COMMANDS = ("run", "fly", "replay", "fit", "info", "montecarlo", "predict", "compare", "recover", "hq")
+#: ``montecarlo --resume`` without a table: the campaign's latest
+RESUME_LATEST = Path("(latest)")
 EXIT_ERROR, EXIT_PIPE = 2, 128 + signal.SIGPIPE
 #: SIMPILOT_DEBUG=1 lets an unexpected exception show its traceback
 DEBUG = "SIMPILOT_DEBUG"
@@ -115,9 +110,22 @@ def checked(parse):
     return parse_option
 
 
+def _cluster(text: str) -> str:
+    from .executors import parse_cluster
+
+    parse_cluster(text)
+    return text
+
+
+def _sweep(text: str):
+    from .campaign import parse_sweep
+
+    return parse_sweep(text)
+
+
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
     """Where a command's batches run (default: this machine's processes)."""
-    parser.add_argument("--cluster", type=checked(lambda t: parse_cluster(t) and t), default=None, metavar="local:N",
+    parser.add_argument("--cluster", type=checked(_cluster), default=None, metavar="local:N",
                         help="run on a Dask LocalCluster of N worker processes started here")
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help=f"run on the Dask cluster of this scheduler (default: ${ENV_SCHEDULER} if set)")
@@ -134,7 +142,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="fly a task and print its RMS scores")
     r.add_argument("task", type=file_path, help=TASK_HELP)
-    r.add_argument("--pilot", default="crossover", choices=sorted(PILOTS), help="pilot model (default crossover)")
+    r.add_argument("--pilot", default="crossover", choices=sorted(PILOT_KINDS), help="pilot model (default crossover)")
     r.add_argument("--duration", type=seconds(True), default=None,
                    help="seconds of sim time (default: run-in + window)")
     r.add_argument("--seed", type=SEED, default=0, help="seed of the run's random generator (default 0)")
@@ -155,10 +163,10 @@ def _parser() -> argparse.ArgumentParser:
 
     f = sub.add_parser("fly", help="a person flies a task in a window, by the head-up display, with the stick")
     f.add_argument("task", type=file_path, help="task TOML file with a [hud] table (or a shipped task's name)")
-    f.add_argument("--input", choices=INPUTS, default="auto",
+    f.add_argument("--input", choices=STICK_INPUTS, default="auto",
                    help="auto (default): a joystick if one is connected, else the mouse and arrow keys; joystick: "
                         "refuse to start without one; mouse; virtual: a virtual joystick driven by --virtual-pilot")
-    f.add_argument("--virtual-pilot", choices=sorted(PILOTS), default=None,
+    f.add_argument("--virtual-pilot", choices=sorted(PILOT_KINDS), default=None,
                    help="the model pilot that moves the virtual joystick (default ocm; with --input virtual)")
     f.add_argument("--unpaced", action="store_true", help="a virtual joystick flies as fast as it can")
     f.add_argument("--stick", type=file_path, default=None,
@@ -184,7 +192,7 @@ def _parser() -> argparse.ArgumentParser:
     ft = sub.add_parser("fit", help="the OCM's free parameters estimated from a run's log, with confidence intervals")
     ft.add_argument("log", type=file_path, help="a simpilot MCAP log of a run flown with the sum of sines")
     ft.add_argument("--fix", action="append", default=[], metavar="PARAMETER",
-                    help=f"hold a parameter at the task's value (repeatable): {', '.join(FITTED)}, or attention_GROUP "
+                    help=f"hold a parameter at the task's value (repeatable): {', '.join(FITTED_PARAMETERS)}, or attention_GROUP "
                          "for each of the task's OCM attention groups but the last (attention_elevation on the F-14)")
     ft.add_argument("--out", type=file_path, default=None, help="also write the fit here (markdown and JSON)")
 
@@ -197,7 +205,7 @@ def _parser() -> argparse.ArgumentParser:
                                "disagrees but one is undecided (its interval is wider than the tolerance band: it says "
                                "how many replicas would decide it), 2 bad input or error")
     mc.add_argument("task", type=file_path, help=TASK_HELP)
-    mc.add_argument("--pilot", action="append", choices=sorted(PILOTS),
+    mc.add_argument("--pilot", action="append", choices=sorted(PILOT_KINDS),
                     help="pilot model (default ocm); repeat to run several and print their scores side by side")
     mc.add_argument("--replicas", type=integer(2), default=200, help="replicas (>= 2, default 200)")
     mc.add_argument("--seed", type=SEED, default=0,
@@ -217,19 +225,19 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--chunks", type=integer(1, 100000), default=2,
                     help="seeded sub-batches per point, run in parallel (default 2; results depend on it and the seed "
                          "only, not on where they run)")
-    mc.add_argument("--sweep", type=checked(parse_sweep), action="append", default=[], metavar="KEY=V1,V2,...",
+    mc.add_argument("--sweep", type=checked(_sweep), action="append", default=[], metavar="KEY=V1,V2,...",
                     help="a campaign: every combination of the values of the dotted task-file keys swept (e.g. "
                          "pilots.ocm.delay_s=0.2,0.3); repeat for a grid")
     mc.add_argument("--table", type=csv_path, default=None, metavar="NAME.csv",
                     help="the campaign's per-replica table (default with --sweep: logs/campaigns/TASK-PILOTS-seedN.csv)")
-    mc.add_argument("--resume", type=csv_path, nargs="?", const=montecarlo.RESUME_LATEST, default=None,
+    mc.add_argument("--resume", type=csv_path, nargs="?", const=RESUME_LATEST, default=None,
                     metavar="NAME.csv", help="go on with a campaign's table: run only the chunks it does not hold, "
                                              "or whose rows no longer match their digest (the same options); alone: "
                                              "this campaign's latest table in logs/campaigns/ (or --table's folder)")
     add_executor_options(mc)
 
     cp = sub.add_parser("compare", help="redraw a seed's tables and figures (PNG, markdown, CSV)")
-    cp.add_argument("name", choices=sorted([*COMPARISONS, "run"]),
+    cp.add_argument("name", choices=sorted(COMPARISON_HELP),
                     help="the comparison: " + "; ".join(f"{k}: {v}" for k, v in sorted(COMPARISON_HELP.items())))
     cp.add_argument("log", type=file_path, nargs="?", default=None, metavar="LOG.mcap",
                     help="with `run`: the log whose describing function and remnant are drawn")
@@ -239,7 +247,7 @@ def _parser() -> argparse.ArgumentParser:
 
     pr = sub.add_parser("predict", help="a pilot model's steady-state predictions for a task")
     pr.add_argument("task", type=file_path, help=TASK_HELP)
-    pr.add_argument("--pilot", choices=sorted(PILOTS), default="ocm",
+    pr.add_argument("--pilot", choices=sorted(PILOT_KINDS), default="ocm",
                     help="ocm (default): covariance solution; structural: designed parameters and the switching "
                          "prediction (the loop of the switch's mean describing function with the switch's own "
                          "injection as a remnant: what montecarlo checks, not Hess's averaged loop); crossover, none: "
@@ -284,7 +292,7 @@ def _conflicts(args: argparse.Namespace) -> str | None:
                 else f"compare: {args.name} takes no log (only `compare run LOG.mcap` does)")
     if args.command in ("montecarlo", "compare") and args.cluster and args.scheduler:
         return f"{args.command}: --cluster conflicts with --scheduler"
-    if args.command == "montecarlo" and args.table and args.resume not in (None, args.table, montecarlo.RESUME_LATEST):
+    if args.command == "montecarlo" and args.table and args.resume not in (None, args.table, RESUME_LATEST):
         return "montecarlo: --table names another table than --resume (the resumed table is the campaign's)"
     if args.command == "run" and args.log_replicas is not None:
         if args.log_replicas.start >= args.replicas:
@@ -317,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             if not os.environ.get(DEBUG):  # numpy's overflow warnings: the checks that follow give the message
                 warnings.simplefilter("ignore", RuntimeWarning)
-            return COMMANDS[args.command](args)
+            return importlib.import_module(f"{__package__}.commands.{args.command}").main(args)
     except SimpilotError as exc:
         return _report(str(exc))
     except KeyboardInterrupt as exc:

@@ -38,10 +38,10 @@ from typing import Any, Callable, Iterator, Sequence
 from threadpoolctl import threadpool_limits
 
 from . import progress
+from .catalogue import ENV_SCHEDULER
 from . import loop as loop_module
 from .errors import ConfigError, Interrupted, SimpilotError, SimulationError
 
-ENV_SCHEDULER = "SIMPILOT_SCHEDULER"
 #: times a job may lose its worker before the batch fails (Dask's `distributed.scheduler.allowed-failures`)
 ALLOWED_FAILURES = 3
 #: how often the client looks at its jobs, and a Dask worker reports a job's progress, s

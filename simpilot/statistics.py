@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+from scipy.special import stdtrit
 
 
 @dataclass(frozen=True)
@@ -21,7 +21,7 @@ class Estimate:
 
 def half_width(sd: float, n: int, level: float = 0.95) -> float:
     """t_{(1+level)/2, n-1} sd / sqrt(n): the half-width of the Student-t interval of a mean of n samples."""
-    return float(stats.t.ppf(0.5 + level / 2, n - 1) * sd / np.sqrt(n))
+    return float(stdtrit(n - 1, 0.5 + level / 2) * sd / np.sqrt(n))  # stdtrit: the Student-t quantile
 
 
 def mean_ci(values: np.ndarray, level: float = 0.95) -> Estimate:

@@ -12,8 +12,9 @@ import signal
 import numpy as np
 import pygame
 
+from ..catalogue import STICK_INPUTS as INPUTS
 from ..errors import ConfigError
-from .stick import AXIS_NAMES, INPUTS, StickConfig, StickMap
+from .stick import AXIS_NAMES, StickConfig, StickMap
 from .virtual import VirtualJoystick
 from .window import ends_run
 

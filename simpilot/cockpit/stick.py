@@ -24,8 +24,6 @@ from ..errors import ConfigError
 #: SDL's joystick axes in HID usage order (a device numbers those it has in this order)
 AXIS_NAMES = ("x", "y", "z", "rx", "ry", "rz", "slider", "dial")
 DEFAULT_STICK = "stick.toml"
-#: where the raw axes come from (`simpilot fly --input`)
-INPUTS = ("auto", "joystick", "mouse", "virtual")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .. import executors
 from ..campaign import Campaign, Outcome, Prepared, load_points, prepare, run_campaign
+from ..cli import RESUME_LATEST
 from ..data import resolve
 from ..errors import ConfigError, SimpilotError, SimulationError
 from ..montecarlo import (DISAGREES, MAX_REPLICAS_TO_DECIDE, UNDECIDED, VERDICT_WORD, MonteCarloReport,
@@ -22,8 +23,6 @@ from ..task import load_task
 EXIT_DISAGREES, EXIT_UNDECIDED = 1, 3
 #: where a campaign's table goes unless --table names it
 CAMPAIGNS = Path("logs") / "campaigns"
-#: `--resume` given without a table: this campaign's latest
-RESUME_LATEST = Path("(latest)")
 
 
 def _pct(x: float | None) -> str:

@@ -68,18 +68,6 @@ def _hover(out: Path, task_path: Path | None = None, progress: bool = True) -> l
 COMPARISONS = {"f14-sensitivity": _f14_sensitivity, "f14-study": _f14_study, "hess": _hess,
                "hess-statements": _hess_statements, "structural-gap": _structural_gap,
                "nonlinear-gap": _nonlinear_gap, "delay": _delay, "hover": _hover}
-#: what each comparison redraws (`simpilot compare --help`)
-COMPARISON_HELP = {
-    "f14-sensitivity": "seed 000 Figs 4.1-4.6, the OCM's sensitivities on the F-14",
-    "f14-study": "seed 000 Sec. 4 against its words, with the sensitivities",
-    "hess": "seed 003, the averaged describing function against a real switch",
-    "hess-statements": "seed 003's statements measured on the model and a real switch",
-    "structural-gap": "the structural pilot's predictions against its Monte Carlo",
-    "nonlinear-gap": "the JSBSim A-4 against its linearisation, per pilot",
-    "delay": "a transport delay with and without predictive displays, three pilots",
-    "hover": "seed 001's twelve hover conditions and its findings",
-    "run": "a run's describing function and remnant beside the fitted OCM's (takes LOG.mcap)",
-}
 
 
 def run_comparison(name: str, out: Path, task_path: Path | None = None, progress: bool = True) -> list[Path]:

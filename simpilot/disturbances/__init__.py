@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
+from ..catalogue import DISTURBANCE_KINDS as KINDS
 from ..errors import ConfigError
 from .filtered_noise import FilteredNoise
 from .shaping_filter import ShapingFilter
 from .sines import SinesDesign, SumOfSines, design_sines
-
-KINDS = ("sum_of_sines", "filtered_noise")
-
 
 def make_disturbance(kind: str, filt: ShapingFilter, sines: SinesDesign, dt: float) -> SumOfSines | FilteredNoise:
     """The disturbance block of `kind` for the filter (and its sines design)."""

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
-from scipy import integrate, optimize
+from scipy import optimize
 
 from ..errors import ConfigError
 from ..linear.statespace import StateSpace, noise_covariance, stationary_covariance
@@ -102,9 +102,20 @@ class ShapingFilter:
         return scipy.linalg.expm(self.A * dt), self._factor(noise_covariance(self.A, self.E, self.W, dt))
 
     def band_power(self, lo: float, hi: float) -> float:
-        """(1/pi) int_lo^hi S(omega) d omega: variance carried by the band [lo, hi]."""
-        val, _ = integrate.quad(self.spectrum, lo, hi, limit=200, epsabs=1e-14, epsrel=1e-10)
-        return val / np.pi
+        """(1/pi) int_lo^hi S(omega) d omega = c (P(hi) - P(lo)) c': the variance carried by the band [lo, hi],
+        from the frequency-limited covariance of `limited_covariance`, exact."""
+        return float(self.c @ (self.limited_covariance(hi) - self.limited_covariance(lo)) @ self.c)
+
+    def limited_covariance(self, omega_rad_s: float) -> np.ndarray:
+        """P(w) = (1/2pi) int_-w^w (j v I - A)^-1 E W E' (j v I - A)^-H dv = L X + X L^H, X the stationary
+        covariance and L = (j/2pi) log((A + j w I)(A - j w I)^-1) (the frequency-limited Gramian, Gawronski &
+        Juang 1990, Int. J. Systems Sci. 21(2)); the principal logarithm is the right branch for a stable A."""
+        X = stationary_covariance(self.A, self.E, self.W)
+        if omega_rad_s == 0 or np.isinf(omega_rad_s):
+            return np.zeros_like(X) if omega_rad_s == 0 else X
+        jw = 1j * omega_rad_s * np.eye(self.A.shape[0])
+        L = (0.5j / np.pi) * scipy.linalg.logm(np.linalg.solve((self.A - jw).T, (self.A + jw).T).T)
+        return (L @ X + X @ L.conj().T).real
 
     def band_edge(self, power_fraction: float) -> float:
         """Frequency below which `power_fraction` of the variance lies."""

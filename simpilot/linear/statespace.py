@@ -91,6 +91,14 @@ class StateSpace:
         )
 
 
+def realise(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) of num(s) / den(s) in controller canonical form (`scipy.signal.tf2ss`); scipy.signal is
+    imported here, where it is used, to keep it out of the command line's start-up."""
+    from scipy.signal import tf2ss
+
+    return tf2ss(num, den)
+
+
 def _indices(known: list[str], names: list[str], what: str) -> list[int]:
     lookup = {name: i for i, name in enumerate(known)}
     missing = [n for n in names if n not in lookup]

@@ -24,7 +24,6 @@ continuous-time OCM; `discrete_system` is this map exactly, so the loop's own st
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 from ...blocks import Needs
 from ...closed_loop import OMEGA
@@ -32,7 +31,7 @@ from ...decomposition import DisplayUse, Source, SpectralModel
 from ...delay import DelayLine
 from ...errors import ConfigError
 from ...linear.discrete import DiscreteSystem
-from ...linear.statespace import whole_ticks, zoh
+from ...linear.statespace import realise, whole_ticks, zoh
 from ...noise import NoiseSource
 from ...plant import DesignPlant
 from ...prediction import Prediction, with_exact_loop
@@ -223,7 +222,7 @@ def _sensor_stage(displays, dt: float):
     over the tick (a display without one passes through); None when no display has any."""
     if all(d.sensor is None for d in displays):
         return None
-    parts = [scipy.signal.tf2ss(*d.sensor) if d.sensor is not None else None for d in displays]
+    parts = [realise(*d.sensor) if d.sensor is not None else None for d in displays]
     n_s = sum(f[0].shape[0] for f in parts if f is not None)
     ny = len(displays)
     A, B, C, D = np.zeros((n_s, n_s)), np.zeros((n_s, ny)), np.zeros((ny, n_s)), np.eye(ny)

@@ -46,9 +46,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from scipy import optimize, stats
+from scipy import optimize
+from scipy.special import stdtrit
 from threadpoolctl import threadpool_limits
 
+from ...catalogue import FITTED_PARAMETERS
 from ...closed_loop import DiscreteLoop, discrete_loop
 from ...config import Section
 from ...errors import ConfigError, NumericalError
@@ -72,7 +74,7 @@ LEVEL = 0.95
 
 #: the parameters every fit has (`--fix NAME` holds one); tasks with several attention groups add one
 #: ``attention_GROUP`` per group but the last (the shares sum to the task's total)
-FITTED = ("observation_noise_ratio_db", "motor_noise_ratio_db", "delay_s")
+FITTED = FITTED_PARAMETERS
 
 
 @dataclass(frozen=True)
@@ -395,7 +397,7 @@ def _fit(task: Task, measurement: Measurement, fix: tuple[str, ...]) -> tuple[Oc
     dof = float(np.trace(corr) - np.trace(J @ A_inv @ J.T @ corr))
     chi2 = float(r @ r)
     scale = max(1.0, chi2 / dof)
-    t = stats.t.ppf(0.5 + LEVEL / 2, max(dof, 1.0))
+    t = stdtrit(max(dof, 1.0), 0.5 + LEVEL / 2)
     fitted = []
     j = 0
     for i, p in enumerate(model.parameters):

@@ -39,12 +39,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from scipy import optimize
 from scipy.special import erfc
 
 from ...errors import NumericalError
-from ...linear.statespace import StateSpace, noise_covariance
+from ...linear.statespace import StateSpace, noise_covariance, realise
 from ...plant import pade_cascade
 from ...signals import Signal
 
@@ -255,7 +254,7 @@ def perceived_model(model: StateSpace, displays: tuple[Display, ...], tick_s: fl
     perceived = [d.name for d in displays]
     for i, d in enumerate(displays):
         if d.sensor is not None:
-            model = _filtered_output(model, perceived[i], d.name + SENSED_SUFFIX, scipy.signal.tf2ss(*d.sensor))
+            model = _filtered_output(model, perceived[i], d.name + SENSED_SUFFIX, realise(*d.sensor))
             perceived[i] = d.name + SENSED_SUFFIX
         if inc[i]:
             A_p, B_p, C_p, D_p = pade_cascade(inc[i], 1)

@@ -30,12 +30,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from ...analysis import Margins, loop_margins
 from ...errors import NumericalError
 from ...linear.discrete import DiscreteSystem
-from ...linear.statespace import whole_ticks, zoh
+from ...linear.statespace import realise, whole_ticks, zoh
 
 
 def polynomial(p) -> np.ndarray:
@@ -299,7 +298,7 @@ def auto_gain(element: ControlledElement, params: StructuralParameters) -> Contr
 def inner_state_space(model: StructuralModel):
     """(A, B, C, D) of u_c -> u_delta for the time-domain realisation."""
     num, den = model.inner_tf()
-    return signal.tf2ss(num, den)
+    return realise(num, den)
 
 
 def frozen_system(model: StructuralModel, position: int, dt: float) -> DiscreteSystem:

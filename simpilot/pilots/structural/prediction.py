@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.signal import fftconvolve
 
 from ...closed_loop import FrequencyLoop
 from ...errors import NumericalError
@@ -205,6 +204,8 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
     remnant Phi_zw at each control (see the comment above `SwitchProcess`); the output remnant
     rho sigma_ed^2 / (K Y_de)^2 (1/T_3)^2 / (w^2 + (1/T_3)^2) scaled as flown. Raises NumericalError
     when the fixed point has no stationary solution (the iteration diverges)."""
+    from scipy.signal import fftconvolve  # scipy.signal is slow to import: only a structural prediction needs it
+
     displays = [a.axis.display for a in axes]
     ctrl = [plant.controls.index(a.axis.control) for a in axes]
     n_u, n_a = len(plant.controls), len(axes)

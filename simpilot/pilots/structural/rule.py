@@ -38,13 +38,12 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy import signal
 
 from ...analysis import loop_margins
 from ...closed_loop import element_response
 from ...errors import ConfigError, NumericalError
 from ...linear.discrete import DiscreteSystem, feedback, growth_rate
-from ...linear.statespace import zoh
+from ...linear.statespace import realise, zoh
 from ...plant import DesignPlant
 from .model import ControlledElement, HessCase, StructuralModel, StructuralParameters, frozen_system
 
@@ -83,7 +82,7 @@ class AxisPlant:
 
 def element_plant(element: ControlledElement, dt: float) -> AxisPlant:
     """A controlled element as a plant: display = -Y_c u (Hess's e = d - m)."""
-    A, B, C, D = signal.tf2ss(element.gain * element.num, element.den)
+    A, B, C, D = realise(element.gain * element.num, element.den)
     disc = zoh(A, B, dt)
     return AxisPlant(element.name, DiscreteSystem(disc.Phi, disc.G_late, -C, -D), lambda w: element(1j * w))
 

@@ -1,0 +1,48 @@
+"""Start-up: parsing a command imports nothing heavy, and the command line's names are the registries' own."""
+
+import os
+import subprocess
+import sys
+
+from simpilot import catalogue
+from simpilot.comparisons import COMPARISONS
+from simpilot.disturbances import make_disturbance
+from simpilot.pilots import PILOTS
+from simpilot.task import load_task
+from tests.conftest import ROOT, SMALL
+
+#: what `import simpilot.cli` (and so `simpilot --help`) must not load
+PARSER_DENIED = ("numpy", "scipy", "dask", "distributed", "pygame", "rerun", "matplotlib", "jsbsim", "mcap", "tqdm")
+#: what a run of a linear task must not load: the structural prediction's and the statistics' scipy modules, the
+#: viewers, the person's window, the cluster
+RUN_DENIED = ("scipy.signal", "scipy.stats", "scipy.interpolate", "dask", "distributed", "pygame", "rerun",
+              "matplotlib")
+
+
+def loaded(code: str, names) -> list[str]:
+    probe = f"import sys; {code}; print('loaded:', *(n for n in {tuple(names)!r} if n in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True,
+                         env=os.environ | {"PYTHONPATH": str(ROOT)}).stdout
+    return out.splitlines()[-1].split()[1:]
+
+
+def test_the_parser_imports_nothing_heavy():
+    assert loaded("import simpilot.cli", PARSER_DENIED) == []
+
+
+def test_a_run_imports_only_what_it_uses():
+    code = ("from simpilot.cli import main; "
+            "assert main(['run', 'tasks/lab_ks_tracking.toml', '--duration', '1', '--no-log']) == 0")
+    assert loaded(f"import os; os.chdir({str(ROOT)!r}); {code}", RUN_DENIED) == []
+
+
+def test_the_catalogue_names_what_the_registries_hold():
+    assert set(catalogue.PILOT_KINDS) == set(PILOTS)
+    assert set(catalogue.COMPARISON_HELP) == set(COMPARISONS) | {"run"}  # `compare run LOG` is the command's own
+
+
+def test_every_catalogued_disturbance_is_made():
+    task = load_task(SMALL)
+    kinds = {type(make_disturbance(kind, task.shaping_filter, task.sines, task.dt_s)).__name__
+             for kind in catalogue.DISTURBANCE_KINDS}
+    assert kinds == {"SumOfSines", "FilteredNoise"}
