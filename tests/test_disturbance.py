@@ -91,3 +91,23 @@ def test_design_rejects_bad_parameters(task):
         design_sines(task.shaping_filter, 0, 81.92, 0.99)
     with pytest.raises(ConfigError, match=r"band_power_fraction must be in \(0, 1\), got 1.5"):
         design_sines(task.shaping_filter, 13, 81.92, 1.5)
+
+
+def test_band_power_is_the_spectrums_integral_for_a_defective_filter():
+    """The frequency-limited covariance against quadrature of the spectrum, on a filter whose A is not
+    diagonalisable (a double real pole) beside a lightly damped pair."""
+    from scipy import integrate
+
+    from simpilot.disturbances import ShapingFilter
+    from simpilot.linear.statespace import StateSpace
+    from simpilot.signals import Signal
+
+    A = np.array([[-0.5, 1.0, 0.0, 0.0], [0.0, -0.5, 0.0, 0.0], [0.0, 0.0, -0.1, 2.0], [0.0, 0.0, -2.0, -0.1]])
+    sig = lambda n: Signal(n, "1")  # noqa: E731
+    model = StateSpace(A, np.zeros((4, 0)), np.array([[1.0, 0.0, 0.3, 0.0]]), np.zeros((1, 0)),
+                       np.array([[0.0], [1.0], [0.0], [1.0]]), tuple(map(sig, "abcd")), (), (sig("r"),), (sig("w"),))
+    filt = ShapingFilter(model, 0.7, "r")
+    for lo, hi in [(0.0, 0.3), (0.3, 1.9), (1.9, 2.1), (2.1, 50.0)]:
+        quad, _ = integrate.quad(filt.spectrum, lo, hi, limit=400, epsabs=1e-14, epsrel=1e-12)
+        assert filt.band_power(lo, hi) == pytest.approx(quad / np.pi, rel=1e-9)
+    assert filt.band_power(0.0, np.inf) == pytest.approx(filt.variance(), rel=1e-12)
