@@ -231,35 +231,57 @@ class _RightHalfPlaneZeros:
 
 
 def critical_gains(N: np.ndarray, D: np.ndarray, tau: float) -> list[tuple[float, float]]:
-    """Intervals of K > 0 for which 1 + K N/D e^{-tau s} = 0 has no zero in Re s > 0.
+    """Intervals of K > 0 for which 1 + K N/D e^{-tau s} = 0 has no zero in Re s > 0 (D-decomposition).
 
-    Stability can only change where the Nyquist curve of N/D e^{-tau s} crosses the negative real
-    axis (K = -1 / crossing); each interval between those gains is tested once."""
+    Zeros cross the imaginary axis only where the Nyquist curve of N/D e^{-tau s} crosses the negative real
+    axis, at K = -1 / crossing; at each such gain a conjugate pair (a real zero at s = 0) moves into Re s > 0
+    or out of it as Re ds/dK, ds/dK = -N e^{-tau s} / (D' + K (N' - tau N) e^{-tau s}), is positive or
+    negative. The count is taken once by the argument principle below the first crossing and carried across
+    the rest; every interval it finds stable is confirmed by the argument principle."""
     w = np.logspace(-4, 4, 200000)
     G = np.polyval(N, 1j * w) / np.polyval(D, 1j * w) * np.exp(-1j * w * tau)
     im = G.imag
     idx = np.where(np.sign(im[:-1]) != np.sign(im[1:]))[0]
-    gains = []
+    crossings = []  # (gain, zeros that enter Re s > 0 as K rises through it)
+    dN, dD = np.polyder(N), np.polyder(D)
     for i in idx:
         t = im[i] / (im[i] - im[i + 1])
         re = G[i].real + t * (G[i + 1].real - G[i].real)
         if re < 0:
-            gains.append(-1.0 / re)
+            K, s = -1.0 / re, 1j * (w[i] + t * (w[i + 1] - w[i]))
+            crossings.append((K, 2 * _entering(N, D, dN, dD, tau, K, s)))
     d0, n0 = np.polyval(D, 0.0), np.polyval(N, 0.0)
     if d0 != 0 and n0 / d0 < 0:  # a real root crosses s = 0 at K = -D(0)/N(0) (the curve meets the axis at w = 0)
-        gains.append(-d0 / n0)
-    edges = sorted(set(gains))
+        crossings.append((-d0 / n0, _entering(N, D, dN, dD, tau, -d0 / n0, 0.0)))
+    crossings.sort()
+    edges = [K for K, _ in crossings]
     bounds = [0.0, *edges, np.inf]
-    stable = []
     zeros = _RightHalfPlaneZeros(N, D, tau)
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
-        mid = (hi / 2 if lo == 0 else (2 * lo if hi == np.inf else np.sqrt(lo * hi)))
-        if zeros(mid) == 0:
+
+    def mid(lo, hi):
+        return hi / 2 if lo == 0 else (2 * lo if hi == np.inf else np.sqrt(lo * hi))
+
+    count = zeros(mid(bounds[0], bounds[1]))
+    stable = []
+    for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
+        if k:
+            count += crossings[k - 1][1]
+        if count == 0:
+            if zeros(mid(lo, hi)) != 0:
+                raise NumericalError(f"the D-decomposition of 1 + K N/D e^(-{tau:g} s) disagrees with the argument "
+                                     f"principle between K = {lo:.6g} and {hi:.6g}")
             if stable and stable[-1][1] == lo:
                 stable[-1] = (stable[-1][0], hi)
             else:
                 stable.append((lo, hi))
     return stable
+
+
+def _entering(N, D, dN, dD, tau: float, K: float, s: complex) -> int:
+    """+1 when the zero of D + K N e^{-tau s} at s on the imaginary axis moves into Re s > 0 as K rises, else -1."""
+    delay = np.exp(-tau * s)
+    slope = -np.polyval(N, s) * delay / (np.polyval(dD, s) + K * (np.polyval(dN, s) - tau * np.polyval(N, s)) * delay)
+    return 1 if slope.real > 0 else -1
 
 
 def rate_loop_critical_ratio(case: HessCase, model: StructuralModel | None = None) -> float | None:
