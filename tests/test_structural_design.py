@@ -314,3 +314,25 @@ def test_critical_gains_see_a_root_crossing_at_the_origin():
     (lo, hi), = critical_gains(np.array([1.0]), np.array([1.0, -1.0]), 0.34)
     w = brentq(lambda w: w * 0.34 - np.arctan(w), 0.1, 10.0)
     assert lo == pytest.approx(1.0, rel=1e-9) and hi == pytest.approx(np.hypot(w, 1.0), rel=1e-4)
+
+
+@pytest.mark.parametrize("N, D, tau", [
+    ([1.0], [1.0, 0.4, 1.0, 0.0], 0.2),              # K / (s (s^2 + 0.4 s + 1)) behind a delay: one range
+    ([1.0, 0.2, 4.0], [1.0, 0.02, 1.0, 0.0], 0.1),   # lightly damped zeros above a pole pair: two ranges
+    ([1.0, 2.0, 1.0], [1.0, 0.0, 0.0, 0.0], 0.05),    # K (s + 1)^2 / s^3: stable from a least gain
+    ([2.0], [1.0, -1.0], 0.34),                       # an unstable pole the loop stabilises, then the delay ends it
+])
+def test_critical_gains_carry_the_count_as_the_argument_principle_counts_every_interval(N, D, tau):
+    """The D-decomposition's ranges against the argument principle run on every interval between the crossing
+    gains (the count carried across each crossing by its direction must be the count itself)."""
+    from simpilot.pilots.structural.model import _RightHalfPlaneZeros
+
+    N, D = np.array(N), np.array(D)
+    ranges = critical_gains(N, D, tau)
+    zeros = _RightHalfPlaneZeros(N, D, tau)
+    gains = np.concatenate([np.logspace(-3, 3, 241), [np.sqrt(lo * hi) for lo, hi in ranges if 0 < lo and hi < np.inf]])
+    inside = np.array([any(lo < K < hi for lo, hi in ranges) for K in gains])
+    counted = np.array([zeros(K) == 0 for K in gains])
+    near_an_edge = np.array([any(abs(np.log(K / e)) < 1e-3 for r in ranges for e in r if 0 < e < np.inf)
+                             for K in gains])
+    assert ranges and np.array_equal(inside[~near_an_edge], counted[~near_an_edge])
