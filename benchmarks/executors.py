@@ -84,7 +84,6 @@ import argparse
 import math
 import os
 import pickle
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path

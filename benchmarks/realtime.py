@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -40,11 +39,13 @@ def draw_cost_ms(task, frames: int = 600) -> float:
     import pygame
 
     from simpilot.cockpit.hover_display import display_for
+    from simpilot.cockpit.screen import load_screen
     from simpilot.cockpit.window import close_window, open_window
 
-    surface = open_window("benchmark")
+    screen = load_screen()
+    surface = open_window("benchmark", screen)
     try:
-        hud = display_for(task.hud)(surface, task.hud, duration_s=100.0, run_in_s=20.0, device=lambda: "virtual")
+        hud = display_for(task.hud)(surface, task.hud, screen=screen, duration_s=100.0, run_in_s=20.0, device=lambda: "virtual")
         t0 = time.perf_counter()
         for i in range(frames):
             hud.draw(task.hud.roles(np.full(len(task.hud.signals), np.sin(i / 30))), i / 60)

@@ -171,6 +171,9 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--unpaced", action="store_true", help="a virtual joystick flies as fast as it can")
     f.add_argument("--stick", type=file_path, default=None,
                    help="stick file: axis per control, inversion, dead band, travel (default: the shipped stick.toml)")
+    f.add_argument("--display", type=file_path, default=None,
+                   help="display file: the screen's size in mm and px, the eye's distance, the window; the HUD is "
+                        "drawn in visual angle from it (default: the shipped screen.toml, a 24-inch monitor at 600 mm)")
     f.add_argument("--duration", type=seconds(True), default=None, help="seconds (default: run-in + window)")
     f.add_argument("--seed", type=SEED, default=0, help="seed of the run's random generator (default 0)")
     f.add_argument("--variant", default=None, help="a [variants.NAME] of the task")

@@ -48,7 +48,7 @@ def fly(folder, name, seed, *, parameters=None, disturbance="sum_of_sines", task
         patch.setenv("SDL_VIDEODRIVER", "dummy")
         flight = fly_person(task, load_stick(), input_mode="virtual", virtual_pilot=block, paced=False, seed=seed,
                             duration_s=duration, log=LogRequest(log), countdown_s=0)
-    assert read_log(flight.outcome.log_path).metadata["operator"] == "person"
+    assert read_log(flight.outcome.log_path).metadata["operator"] == "virtual"
     return flight.outcome.log_path
 
 

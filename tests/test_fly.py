@@ -1,6 +1,8 @@
 """`simpilot fly`: a person's run, tested without a person (SDL's dummy video driver, a virtual joystick
 plugged in through the same input path a joystick takes)."""
 
+import json
+import math
 import os
 import subprocess
 import sys
@@ -32,12 +34,16 @@ def f14():
 
 def test_the_ocm_through_the_virtual_stick_flies_as_the_ocm_itself(f14, tmp_path):
     """The stick map's inverse and the joystick path change nothing: the same seed gives the OCM's own run
-    (the person pilot's generator is the OCM's), and the log is a person's, with the raw stick."""
+    (the person pilot's generator is the OCM's), and the log is a person pilot's, with the raw stick, the display's
+    geometry, and the operator named as the virtual stick (a model's run, not a person's)."""
     flight = fly(f14, load_stick(), input_mode="virtual", virtual_pilot="ocm", paced=False, seed=4, duration_s=2.0,
                  log=LogRequest(tmp_path / "person.mcap"), countdown_s=0)
     direct = run(f14, designed(f14, "ocm"), seed=4, duration_s=2.0, log_path=tmp_path / "ocm.mcap")
     person, model = read_log(flight.outcome.log_path), read_log(direct.log_path)
-    assert person.metadata["pilot"] == "person" and person.metadata["operator"] == "person"
+    assert person.metadata["pilot"] == "person" and person.metadata["operator"] == "virtual"
+    display = json.loads(person.metadata["pilot_parameters"])["display"]
+    assert display["display_file"].endswith("screen.toml") and display["window_px"] == [1000, 760]
+    assert display["px_per_mil"] == pytest.approx(600 * np.tan(1e-3) * 1920 / 531)
     assert model.metadata["operator"] == "model"
     for name in ("delta_ep_in", "delta_ap_in", "mu_error_deg", "lambda_deg"):
         np.testing.assert_allclose(person[name], model[name], rtol=1e-9, atol=1e-12)
@@ -67,33 +73,111 @@ def test_a_paced_run_logs_its_lateness_and_the_end_screen_reports_it(f14, tmp_pa
     assert 25 <= flight.frames <= 31  # 60 Hz of wall-clock time over 0.5 s
 
 
-def test_hud_pixels_put_the_reticle_and_the_target_where_the_signals_say(f14):
+#: two screens: a 24-inch monitor at a desk (the shipped default's), a 13-inch laptop's dense screen held nearer
+SCREENS = {
+    "monitor": dict(width_mm=531.0, height_mm=299.0, width_px=1920, height_px=1080, eye_distance_mm=600.0,
+                    window=(1000, 760)),
+    "laptop": dict(width_mm=286.0, height_mm=179.0, width_px=2560, height_px=1600, eye_distance_mm=450.0,
+                   window=(1400, 900)),
+}
+
+
+def screen_file(folder, name):
+    g = SCREENS[name]
+    path = folder / f"{name}.toml"
+    path.write_text(f"""[screen]
+width_mm = {g['width_mm']}
+height_mm = {g['height_mm']}
+width_px = {g['width_px']}
+height_px = {g['height_px']}
+eye_distance_mm = {g['eye_distance_mm']}
+[window]
+width_px = {g['window'][0]}
+height_px = {g['window'][1]}
+""")
+    return path
+
+
+@pytest.mark.parametrize("name", sorted(SCREENS))
+def test_hud_pixels_put_the_reticle_and_the_target_where_the_eye_sees_them(f14, tmp_path, name):
+    """On either screen a direction theta off the boresight is drawn D tan(theta) from the window's centre (in the
+    screen's mm, at its pixels per mm): the reticle's 50 mil subtend 50 mil at the eye."""
     import pygame
 
-    from simpilot.cockpit.hud import BACKGROUND, PX_PER_MIL, RETICLE, TARGET, Hud
+    from simpilot.cockpit.hud import BACKGROUND, RETICLE, TARGET, Hud
+    from simpilot.cockpit.screen import load_screen
     from simpilot.cockpit.window import open_window
 
-    surface = open_window("test")
+    g = SCREENS[name]
+    screen = load_screen(screen_file(tmp_path, name))
+    kx, ky = g["width_px"] / g["width_mm"], g["height_px"] / g["height_mm"]
+    D = g["eye_distance_mm"]
+
+    def right_px(mil):
+        return D * np.tan(mil / 1000) * kx
+
+    def up_px(mil):
+        return D * np.tan(mil / 1000) * ky
+
+    surface = open_window("test", screen)
     try:
-        hud = Hud(surface, f14.hud, duration_s=10.0, run_in_s=2.0, device=lambda: "")
+        assert surface.get_size() == g["window"]
+        hud = Hud(surface, f14.hud, screen=screen, duration_s=10.0, run_in_s=2.0, device=lambda: "")
         azimuth, elevation, reticle = 1.2, -0.8, 0.5  # deg
         hud.draw(f14.hud.roles(np.array([azimuth, elevation, reticle, 0.0, 0.0])), 1.0)
-        w, h = surface.get_size()
-        per_deg = MIL_PER_DEG * PX_PER_MIL  # 50 mil = 2.865 deg: 150 px
-        target = (round(w / 2 + azimuth * per_deg), round(h / 2 - elevation * per_deg))
-        centre = (round(w / 2), round(h / 2 - reticle * per_deg))
+        w, h = g["window"]
+        target = (round(w / 2 + right_px(azimuth * MIL_PER_DEG)), round(h / 2 - up_px(elevation * MIL_PER_DEG)))
+        centre = (round(w / 2), round(h / 2 - up_px(reticle * MIL_PER_DEG)))
         assert surface.get_at(target)[:3] == TARGET
         assert surface.get_at(centre)[:3] == RETICLE  # the pipper
-        radius = 50 * PX_PER_MIL
+        radius = right_px(50.0)
         for angle in np.radians([20, 100, 200, 290]):  # the circle (2 px wide, inside the radius)
             x, y = centre[0] + (radius - 1) * np.cos(angle), centre[1] - (radius - 1) * np.sin(angle)
             near = [surface.get_at((int(round(x)) + dx, int(round(y)) + dy))[:3] for dx in (-1, 0, 1) for dy in (-1, 0, 1)]
             assert RETICLE in near
-        tick = (centre[0] + round(10 * PX_PER_MIL), centre[1] + 4)  # the first 10 mil tick, right of the pipper
+        for sx in (-1, 1):  # nothing just outside the circle
+            assert surface.get_at((round(centre[0] + sx * (radius + 3)), centre[1] - 20))[:3] == BACKGROUND
+        tick = (centre[0] + round(right_px(10.0)), centre[1] + 4)  # the first 10 mil tick, right of the pipper
         assert surface.get_at(tick)[:3] == RETICLE
-        assert surface.get_at((centre[0] + round(15 * PX_PER_MIL), centre[1] + 4))[:3] == BACKGROUND
+        assert surface.get_at((centre[0] + round(right_px(15.0)), centre[1] + 4))[:3] == BACKGROUND
+        pygame.image.save(surface, str(tmp_path / f"hud-{name}.png"))
     finally:
         pygame.quit()
+
+
+def test_a_screen_that_cannot_hold_the_reticle_is_refused_and_one_the_excursions_leave_is_warned_of(tmp_path):
+    from simpilot.cockpit.screen import field_check, load_screen
+
+    screen = load_screen(screen_file(tmp_path, "monitor"))  # +-227 x +-174 mil
+    az, el = screen.half_field_mil
+    assert az == pytest.approx(1000 * np.arctan(500 / (1920 / 531) / 600)) and el == pytest.approx(
+        1000 * np.arctan(380 / (1080 / 299) / 600))
+    with pytest.raises(ConfigError, match=r"cannot hold the reticle's 200 mil radius"):
+        field_check(screen, 200.0, {})
+    assert field_check(screen, 50.0, {"the target's elevation (mu_deg)": (50.0, "elevation")}) == []
+    (line,) = field_check(screen, 50.0, {"the target's elevation (mu_deg)": (70.0, "elevation"),
+                                         "the target's azimuth (lambda_deg)": (70.0, "azimuth")})
+    share = 100 * math.erfc(el / 70.0 / math.sqrt(2))
+    assert line.startswith("warning: the target's elevation (mu_deg) is predicted at 70 mil RMS")
+    assert f"off the window {share:.1f} % of the time" in line
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[screen]\nwidth_mm = 531.0\n", "missing"),
+    ("[screen]\nwidth_mm = -1\nheight_mm = 1\nwidth_px = 10\nheight_px = 10\neye_distance_mm = 600\n"
+     "[window]\nfullscreen = true\n", "width_mm"),
+    ("[screen]\nwidth_mm = 1\nheight_mm = 1\nwidth_px = 10\nheight_px = 10\neye_distance_mm = 600\n"
+     "[window]\nwidth_px = 20\nheight_px = 10\n", "larger than the screen"),
+    ("[screen]\nwidth_mm = 1\nheight_mm = 1\nwidth_px = 10\nheight_px = 10\neye_distance_mm = 600\n"
+     "eye_distanse_mm = 1\n[window]\nfullscreen = true\n", "eye_distanse_mm"),
+])
+def test_a_bad_display_file_is_one_error(tmp_path, text, message):
+    from simpilot.cockpit.screen import load_screen
+
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_screen(path)
 
 
 def scripted(monkeypatch, script):
@@ -170,7 +254,7 @@ def test_the_pursuit_flies_with_a_virtual_stick(tmp_path):
     flight = fly(task, load_stick(), input_mode="virtual", virtual_pilot="crossover", paced=False, seed=2,
                  duration_s=0.5, log=LogRequest(tmp_path / "a4.mcap"), countdown_s=0)
     log = read_log(flight.outcome.log_path)
-    assert log.metadata["operator"] == "person" and log["delta_ep_in"].shape == (1, 50)
+    assert log.metadata["operator"] == "virtual" and log["delta_ep_in"].shape == (1, 50)
     assert np.any(log["delta_ep_in"] != 0)
 
 
@@ -231,18 +315,20 @@ def test_a_person_flies_the_delayed_task_with_the_predictor_symbol(tmp_path):
     the predicted error puts it, and a virtual stick flies it (the log carries the predicted error)."""
     import pygame
 
-    from simpilot.cockpit.hud import PREDICTOR, PX_PER_MIL, Hud
+    from simpilot.cockpit.hud import PREDICTOR, Hud
+    from simpilot.cockpit.screen import load_screen
     from simpilot.cockpit.window import open_window
 
     task = load_task(ROOT / "tasks" / "lab_ks_tracking.toml", variant="predictor",
                      overrides={"task.vehicle_delay_s": 0.5})
     assert task.hud.predictor_elevation == "error_predicted_deg"
-    surface = open_window("test")
+    screen = load_screen()
+    surface = open_window("test", screen)
     try:
-        hud = Hud(surface, task.hud, duration_s=10.0, run_in_s=2.0, device=lambda: "")
+        hud = Hud(surface, task.hud, screen=screen, duration_s=10.0, run_in_s=2.0, device=lambda: "")
         hud.draw(task.hud.roles(np.array([0.4, -0.6])), 1.0)  # target 0.4 deg, predictor -0.6 deg
         w, h = surface.get_size()
-        top = (round(w / 2), round(h / 2 + 0.6 * MIL_PER_DEG * PX_PER_MIL) - 10)  # the diamond's top corner
+        top = (round(w / 2), round(h / 2 - screen.offset_px(0.0, -0.6 * MIL_PER_DEG)[1]) - 10)  # the diamond's top
         assert PREDICTOR in [surface.get_at((top[0] + dx, top[1] + dy))[:3] for dx in (-1, 0, 1) for dy in (0, 1)]
     finally:
         pygame.quit()
@@ -250,3 +336,23 @@ def test_a_person_flies_the_delayed_task_with_the_predictor_symbol(tmp_path):
                  duration_s=1.0, log=LogRequest(tmp_path / "delayed.mcap"), countdown_s=0)
     log = read_log(flight.outcome.log_path)
     assert log["error_predicted_deg"].shape == (1, 100) and np.any(log["u"] != 0)
+
+
+def test_fly_warns_of_a_window_the_predicted_excursions_leave_and_refuses_one_too_small(f14, tmp_path):
+    """A 300 mm screen seen from 1.5 m spans +-67 mil in elevation: the F-14's target (the OCM predicts 42 mil RMS)
+    leaves it about a tenth of the time, said before the run; from 4 m the 50 mil reticle does not fit at all."""
+    from simpilot.cockpit.screen import load_screen
+
+    def screen(eye_mm):
+        path = tmp_path / f"far{eye_mm}.toml"
+        path.write_text("[screen]\nwidth_mm = 300\nheight_mm = 200\nwidth_px = 1200\nheight_px = 800\n"
+                        f"eye_distance_mm = {eye_mm}\n[window]\nfullscreen = true\n")
+        return load_screen(path)
+
+    flight = fly(f14, load_stick(), screen=screen(1500), input_mode="virtual", virtual_pilot="crossover", paced=False,
+                 duration_s=0.2, countdown_s=0)
+    assert any(w.startswith("warning: the target's elevation (mu_deg) is predicted at 42 mil RMS") and
+               "field of +-67 mil" in w for w in flight.warnings), flight.warnings
+    with pytest.raises(ConfigError, match="cannot hold the reticle's 50 mil radius"):
+        fly(f14, load_stick(), screen=screen(4000), input_mode="virtual", virtual_pilot="crossover", paced=False,
+            duration_s=0.2, countdown_s=0)

@@ -317,6 +317,7 @@ def test_a_person_flies_the_hover_through_the_stick_and_the_hover_display(tmp_pa
     from simpilot.cockpit.hover_display import HoverDisplay
     from simpilot.cockpit.hud import TARGET
     from simpilot.cockpit.stick import load_stick
+    from simpilot.cockpit.screen import load_screen
     from simpilot.cockpit.window import close_window, open_window
     from simpilot.commands.fly import fly
     from simpilot.runner import LogRequest
@@ -342,9 +343,10 @@ def test_a_person_flies_the_hover_through_the_stick_and_the_hover_display(tmp_pa
 
     assert main(["replay", str(flight.outcome.log_path), "--save", str(tmp_path / "hover.rrd")]) == 0
     assert (tmp_path / "hover.rrd").stat().st_size > 0
-    surface = open_window("hover display test")
+    screen = load_screen()
+    surface = open_window("hover display test", screen)
     try:
-        display = HoverDisplay(surface, task.hud, duration_s=10.0, run_in_s=2.0, device=lambda: "")
+        display = HoverDisplay(surface, task.hud, screen=screen, duration_s=10.0, run_in_s=2.0, device=lambda: "")
         values = {"x_ft": 12.0, "y_ft": -6.0}
         display.draw(task.hud.roles(np.array([values.get(n, 0.0) for n in task.hud.signals])), 1.0)
         x, y = display.position_px(12.0, -6.0)
@@ -363,6 +365,7 @@ def test_a_two_axis_joystick_flies_the_hover_with_the_collective_and_pedals_on_k
     import pygame
 
     from simpilot.cockpit.inputs import PygameInput
+    from simpilot.cockpit.screen import load_screen
     from simpilot.cockpit.stick import StickMap, load_stick
     from simpilot.cockpit.window import close_window, open_window
 
@@ -382,7 +385,7 @@ def test_a_two_axis_joystick_flies_the_hover_with_the_collective_and_pedals_on_k
     task = load_task(TASK)
     stick = load_stick()
     stick_map = StickMap(stick, task.controls)
-    surface = open_window("two axes")
+    surface = open_window("two axes", load_screen())
     try:
         stick_input = PygameInput(stick, stick_map, surface, mode="mouse")
         stick_input._offer(TwoAxes())

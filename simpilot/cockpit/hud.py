@@ -3,8 +3,9 @@
 Seed 000 Sec. 3-4: a gunsight reticle of 50 mil radius with 10 mil tick marks (one tick is the OCM's
 indifference threshold), driven in elevation by the disturbance; the target symbol placed by the line
 of sight to the target. The tick marks are drawn along the reticle's horizontal and vertical diameters,
-every `tick_mil` (the seed names the spacing, not the layout). All in the boresight frame at
-`PX_PER_MIL`: x = centre + azimuth, y = centre - elevation. Attitude: a horizon line (through the point
+every `tick_mil` (the seed names the spacing, not the layout). All in the boresight frame, in visual angle:
+the window's centre is the boresight, and a direction is drawn where it meets the screen of the display file
+(`screen.Screen.offset_px`: D tan(angle) from the centre, D the eye's distance). Attitude: a horizon line (through the point
 `pitch` below the boresight, tilted by `bank`) and a bank pointer on a scale at the top. Text: the run
 timer, the countdown to the scoring window, progress, the input device.
 
@@ -25,9 +26,9 @@ import pygame
 
 from ..blocks import Stream
 from .hud_spec import MIL_PER_DEG, HudSpec
+from .screen import Screen
 from .window import ends_run
 
-PX_PER_MIL = 3.0
 BACKGROUND = (8, 12, 10)
 RETICLE = (40, 255, 110)
 TARGET = (255, 180, 0)
@@ -42,9 +43,9 @@ class Hud:
 
     INSTRUCTION = "keep the reticle on the target"
 
-    def __init__(self, surface: pygame.Surface, spec: HudSpec, *, duration_s: float, run_in_s: float,
+    def __init__(self, surface: pygame.Surface, spec: HudSpec, *, screen: Screen, duration_s: float, run_in_s: float,
                  device: Callable[[], str], frame_hz: float = FRAME_HZ):
-        self.surface, self.spec = surface, spec
+        self.surface, self.spec, self.screen = surface, spec, screen
         self.signals = spec.signals
         self.duration_s, self.run_in_s, self.frame_hz = duration_s, run_in_s, frame_hz
         self.device = device  # () -> the input's notice line
@@ -56,12 +57,11 @@ class Hud:
         self._next_frame_wall_s = 0.0
         self.dt_s = 0.01
 
-    # --- geometry: boresight frame (mil) -> pixels ---------------------------------------------------
+    # --- geometry: boresight frame (visual angle) -> pixels ---------------------------------------------
     def px(self, azimuth_deg: float, elevation_deg: float) -> tuple[int, int]:
         """The pixel of a direction `azimuth_deg` right and `elevation_deg` above the boresight."""
-        x = self.centre[0] + azimuth_deg * MIL_PER_DEG * PX_PER_MIL
-        y = self.centre[1] - elevation_deg * MIL_PER_DEG * PX_PER_MIL
-        return int(round(x)), int(round(y))
+        dx, dy = self.screen.offset_px(azimuth_deg * MIL_PER_DEG, elevation_deg * MIL_PER_DEG)
+        return int(round(self.centre[0] + dx)), int(round(self.centre[1] - dy))
 
     def start(self, stream: Stream) -> None:
         self.dt_s = stream.dt_s
@@ -100,15 +100,15 @@ class Hud:
 
     def _reticle(self, elevation_deg: float) -> None:
         cx, cy = self.px(0.0, elevation_deg)
-        r = self.spec.reticle_radius_mil * PX_PER_MIL
+        r = self.screen.radius_px(self.spec.reticle_radius_mil)
         pygame.draw.circle(self.surface, RETICLE, (cx, cy), int(round(r)), 2)
         pygame.draw.circle(self.surface, RETICLE, (cx, cy), 3)  # the pipper
         n = int(self.spec.reticle_radius_mil // self.spec.tick_mil)
         for i in range(1, n + (self.spec.reticle_radius_mil % self.spec.tick_mil > 0)):
-            d = i * self.spec.tick_mil * PX_PER_MIL
+            dx, dy = self.screen.offset_px(i * self.spec.tick_mil, i * self.spec.tick_mil)
             for sx in (-1, 1):
-                pygame.draw.line(self.surface, RETICLE, (cx + sx * d, cy - 5), (cx + sx * d, cy + 5), 2)
-                pygame.draw.line(self.surface, RETICLE, (cx - 5, cy + sx * d), (cx + 5, cy + sx * d), 2)
+                pygame.draw.line(self.surface, RETICLE, (cx + sx * dx, cy - 5), (cx + sx * dx, cy + 5), 2)
+                pygame.draw.line(self.surface, RETICLE, (cx - 5, cy + sx * dy), (cx + 5, cy + sx * dy), 2)
 
     def _target(self, azimuth_deg: float, elevation_deg: float) -> None:
         w, h = self.surface.get_size()
@@ -125,16 +125,18 @@ class Hud:
         phi = math.radians(bank_deg)
         along = np.array([math.cos(phi), -math.sin(phi)])   # right bank: the horizon's right end rises
         down = np.array([math.sin(phi), math.cos(phi)])
-        foot = self.centre + down * pitch_deg * MIL_PER_DEG * PX_PER_MIL
+        foot = self.centre + down * self.screen.radius_px(pitch_deg * MIL_PER_DEG)
+        w, h = self.surface.get_size()
         for sign in (-1, 1):  # two bars with a gap around the boresight
-            a, b = foot + sign * along * 60, foot + sign * along * 900
+            a, b = foot + sign * along * 60, foot + sign * along * math.hypot(w, h)
             pygame.draw.line(self.surface, HORIZON, a, b, 2)
+        scale = 0.434 * min(w, h)  # the bank scale's radius, px: inside the window's height
         for mark in (-90, -60, -45, -30, -15, 0, 15, 30, 45, 60, 90):
             m = math.radians(mark)
-            p = self.centre + 330 * np.array([math.sin(m), -math.cos(m)])
-            q = self.centre + (316 if mark % 30 == 0 else 322) * np.array([math.sin(m), -math.cos(m)])
+            p = self.centre + scale * np.array([math.sin(m), -math.cos(m)])
+            q = self.centre + (scale - (14 if mark % 30 == 0 else 8)) * np.array([math.sin(m), -math.cos(m)])
             pygame.draw.line(self.surface, HORIZON, p, q, 2)
-        pointer = self.centre + 312 * np.array([math.sin(-phi), -math.cos(-phi)])
+        pointer = self.centre + (scale - 18) * np.array([math.sin(-phi), -math.cos(-phi)])
         pygame.draw.circle(self.surface, HORIZON, pointer, 5)
 
     def _text(self, t_s: float) -> None:
@@ -165,7 +167,7 @@ class Hud:
                 self.surface.fill(BACKGROUND)
                 self._resting()
                 label = self.big.render(str(left), True, TEXT)
-                self.surface.blit(label, label.get_rect(center=(self.centre[0], self.centre[1] - 230)))
+                self.surface.blit(label, label.get_rect(center=(self.centre[0], self.centre[1] * 0.4)))
                 self._write(f"{self.INSTRUCTION}; {self.duration_s:.0f} s; Esc ends the run", (12, 10))
                 self._write(self.device(), (12, self.surface.get_size()[1] - 58))
                 pygame.display.flip()

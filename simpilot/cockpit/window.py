@@ -9,8 +9,8 @@ import sys
 import pygame
 
 from ..errors import ConfigError
+from .screen import Screen
 
-SIZE_PX = (1000, 760)
 #: SDL drivers that draw into memory only (tests, benchmarks): no window, every pixel still drawn
 HEADLESS_DRIVERS = ("dummy", "offscreen")
 NO_DISPLAY = ("run `simpilot fly` in a desktop session, or set SDL_VIDEODRIVER=dummy with --input virtual "
@@ -31,14 +31,15 @@ def _quiet_stderr():
         os.close(saved)
 
 
-def open_window(title: str, size_px: tuple[int, int] = SIZE_PX) -> pygame.Surface:
-    """The display surface, or ConfigError saying why there is none and what to do. SDL falls back to
-    drawing off screen when there is no display: that is refused unless asked for (SDL_VIDEODRIVER)."""
+def open_window(title: str, screen: Screen) -> pygame.Surface:
+    """The display surface of the `screen`'s window (or its whole screen), or ConfigError saying why there is
+    none and what to do. SDL falls back to drawing off screen when there is no display: that is refused unless
+    asked for (SDL_VIDEODRIVER)."""
     try:
         with _quiet_stderr():
             pygame.display.init()
             pygame.font.init()
-            surface = pygame.display.set_mode(size_px)
+            surface = pygame.display.set_mode(screen.window_px, pygame.FULLSCREEN if screen.fullscreen else 0)
     except pygame.error as exc:
         pygame.quit()
         raise ConfigError(f"no display to fly in (SDL: {exc}): {NO_DISPLAY}") from None
@@ -52,6 +53,18 @@ def open_window(title: str, size_px: tuple[int, int] = SIZE_PX) -> pygame.Surfac
 def ends_run(event: pygame.event.Event) -> bool:
     """The person asks to stop: the window's close button or Esc."""
     return event.type == pygame.QUIT or (event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE)
+
+
+def desktop_mismatch(screen: Screen) -> list[str]:
+    """A warning when the desktop's pixels are not the display file's: its angles are then not the eye's."""
+    if headless():
+        return []
+    sizes = pygame.display.get_desktop_sizes()
+    if (screen.width_px, screen.height_px) in sizes:
+        return []
+    found = ", ".join(f"{w} x {h}" for w, h in sizes)
+    return [f"warning: {screen.path} describes a screen of {screen.width_px} x {screen.height_px} px, but the desktop "
+            f"is {found} px: the HUD's visual angles are wrong unless the file describes this screen (--display FILE)"]
 
 
 def headless() -> bool:

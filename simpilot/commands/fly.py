@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from .. import progress
 from ..blocks import Pilot
+from ..cockpit.hud_spec import MIL_PER_DEG, HudSpec
+from ..cockpit.screen import Screen, field_check, load_screen
 from ..cockpit.stick import StickConfig, StickMap, load_stick
 from ..cockpit.virtual import VirtualJoystick
 from ..data import resolve
@@ -36,6 +39,7 @@ class Flight:
     prediction: Prediction | None  # the OCM's, beside the person's scores
     lines: list[str]               # what the end screen showed
     frames: int                    # HUD frames drawn
+    warnings: list[str]            # of the display (its field of view, its pixels), printed before the run
 
 
 def _prediction(task: Task, designed: Pilot | None) -> Prediction | None:
@@ -48,14 +52,28 @@ def _prediction(task: Task, designed: Pilot | None) -> Prediction | None:
     return designed.predict(task.plant)
 
 
-def results(task: Task, outcome: RunOutcome, prediction: Prediction | None, device: str) -> list[str]:
-    """The end screen: the person's RMS scores beside the OCM's predicted ones, and the timing."""
+def excursions(task: Task, prediction: Prediction | None) -> dict[str, tuple[float, str]]:
+    """What the gunsight's symbols are predicted to do (`screen.field_check`): symbol -> (RMS mil, axis)."""
+    hud = task.hud
+    if prediction is None or not isinstance(hud, HudSpec):
+        return {}
+    symbols = (("the target's azimuth", hud.target_azimuth, "azimuth"),
+               ("the target's elevation", hud.target_elevation, "elevation"),
+               ("the reticle's elevation", hud.reticle_elevation, "elevation"))
+    return {f"{what} ({name})": (prediction.rms(name) * MIL_PER_DEG, axis) for what, name, axis in symbols
+            if name and prediction.rms(name) is not None}
+
+
+def results(task: Task, outcome: RunOutcome, prediction: Prediction | None, device: str,
+            operator: str = "person") -> list[str]:
+    """The end screen: the flown RMS scores beside the OCM's predicted ones, and the timing."""
     res = outcome.result
     lines = [task.title, f"flown with {device}: {res.time_s:.1f} s, {res.status}"]
     lo, hi = outcome.window_s
     units = task.signals.units
     if outcome.scores:
-        lines.append(f"RMS over {lo:.1f}-{hi:.1f} s          you      OCM predicted")
+        flown = "you" if operator == "person" else operator
+        lines.append(f"RMS over {lo:.1f}-{hi:.1f} s   {flown:>10}  OCM predicted")
         for name, values in outcome.scores.items():
             predicted = "" if prediction is None else f"{prediction.rms(name):10.4g}"
             lines.append(f"  {name:<18} {mean_ci(values).mean:10.4g} {predicted}  {units[name]}")
@@ -68,15 +86,17 @@ def results(task: Task, outcome: RunOutcome, prediction: Prediction | None, devi
     return lines
 
 
-def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pilot: str | Pilot | None = None,
-        paced: bool = True, seed: int = 0, duration_s: float | None = None, log: LogRequest | None = None,
-        countdown_s: int = COUNTDOWN_S, end_wait_s: float = END_SCREEN_S) -> Flight:
-    """One flight of `task` in a window (see the module); `virtual_pilot` is the model pilot that drives a
-    virtual joystick (`input_mode` "virtual"): one of the task's by name (default the OCM), or a block (e.g. an
-    OCM of other parameters: a "person" with known ones); it may fly unpaced (`paced=False`)."""
+def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_mode: str = "auto",
+        virtual_pilot: str | Pilot | None = None, paced: bool = True, seed: int = 0, duration_s: float | None = None,
+        log: LogRequest | None = None, countdown_s: int = COUNTDOWN_S, end_wait_s: float = END_SCREEN_S) -> Flight:
+    """One flight of `task` in a window (see the module) on `screen` (default the shipped display file);
+    `virtual_pilot` is the model pilot that drives a virtual joystick (`input_mode` "virtual"): one of the task's
+    by name (default the OCM), or a block (e.g. an OCM of other parameters: a "person" with known ones); it may
+    fly unpaced (`paced=False`). A window whose field of view cannot hold the reticle is refused; one that the
+    OCM's predicted excursions leave is warned of on stderr before the run."""
     from ..cockpit.hover_display import display_for
     from ..cockpit.inputs import PygameInput
-    from ..cockpit.window import close_window, headless, open_window
+    from ..cockpit.window import close_window, desktop_mismatch, headless, open_window
 
     if task.hud is None:
         raise ConfigError(f"{task.path}: no [hud] table: a person cannot fly this task (nothing says what to draw)")
@@ -91,26 +111,33 @@ def fly(task: Task, stick: StickConfig, *, input_mode: str = "auto", virtual_pil
         virtual = VirtualJoystick(stick_map.n_axes, pilot=model, stick_map=stick_map)
     elif virtual_pilot is not None:
         raise ConfigError("a virtual pilot drives only --input virtual")
-    surface = open_window(f"simpilot fly: {task.title}")
+    screen = screen or load_screen()
+    prediction = _prediction(task, model if by_name else None)  # the task's own OCM
+    warnings = field_check(screen, task.hud.reticle_radius_mil, excursions(task, prediction)) \
+        if isinstance(task.hud, HudSpec) else []
+    surface = open_window(f"simpilot fly: {task.title}", screen)
+    warnings += desktop_mismatch(screen)
+    for line in warnings:
+        print(line, file=sys.stderr)
     try:
         stick_input = PygameInput(stick, stick_map, surface, mode=input_mode, virtual=virtual, paced=paced)
-        prediction = _prediction(task, model if by_name else None)  # the task's own OCM
-        person = PersonPilot(task.displays, stick_map, stick_input, task.dt_s)
+        person = PersonPilot(task.displays, stick_map, stick_input, task.dt_s, screen.geometry())
         duration = task.duration_s if duration_s is None else duration_s
-        hud = display_for(task.hud)(surface, task.hud, duration_s=duration, run_in_s=task.run_in_s, device=lambda: stick_input.notice)
+        hud = display_for(task.hud)(surface, task.hud, screen=screen, duration_s=duration, run_in_s=task.run_in_s,
+                                    device=lambda: stick_input.notice)
         if paced and countdown_s:
             hud.countdown(countdown_s)
         with progress.bar(duration, "real time" if paced else "run") as line:
             outcome = run(task, person, seed=seed, duration_s=duration, realtime=paced, log_path=log,
                           progress=progress.run_ticks(line, task.dt_s), viewers=(hud,))
-        lines = results(task, outcome, prediction, stick_input.describe)
+        lines = results(task, outcome, prediction, stick_input.describe, person.operator)
         if model is not None:  # a model pilot flew the virtual stick: it is held to its own prediction
             own = prediction if by_name and model.name == "ocm" else model.predict(task.plant)  # the OCM's: made
             lo, hi = outcome.window_s
             lines += far_from_prediction(own, outcome.scores, model.name, task.signals.units, hi - lo,
                                          task.measurement_s)
         hud.end_screen(lines + ["", "any key or click closes"], 0.0 if headless() else end_wait_s)
-        return Flight(outcome, prediction, lines, hud.frames)
+        return Flight(outcome, prediction, lines, hud.frames, warnings)
     finally:
         close_window()
 
@@ -121,7 +148,7 @@ def main(args: argparse.Namespace) -> int:
     if not args.no_log:
         path = args.log or Path("logs") / f"{task.path.stem}-person-seed{args.seed}.mcap"
         log = LogRequest(path, args.overwrite)
-    flight = fly(task, load_stick(args.stick), input_mode=args.input, virtual_pilot=args.virtual_pilot,
+    flight = fly(task, load_stick(args.stick), screen=load_screen(args.display), input_mode=args.input, virtual_pilot=args.virtual_pilot,
                  paced=not args.unpaced, seed=args.seed, duration_s=args.duration, log=log)
     for line in flight.lines:
         print(line)

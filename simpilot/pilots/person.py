@@ -38,11 +38,14 @@ class StickInput(Protocol):
 
 class PersonPilot:
     name = "person"
-    operator = "person"
 
-    def __init__(self, displays: tuple[str, ...], stick_map: StickMap, stick: StickInput, dt_s: float):
+    def __init__(self, displays: tuple[str, ...], stick_map: StickMap, stick: StickInput, dt_s: float,
+                 screen: dict | None = None):
         self.displays, self.controls = tuple(displays), stick_map.controls
         self.stick_map, self.stick, self.dt = stick_map, stick, dt_s
+        self.screen = screen  # the display's geometry (`Screen.geometry`), recorded with the parameters
+        #: who moves the stick: a person, or a model pilot through the virtual stick (its runs are not people's)
+        self.operator = "virtual" if stick.kind == "virtual" else "person"
         self.needs = Needs(realtime=stick.paced, max_replicas=1)
         self._raw: list[np.ndarray] = []
         self._device: list[float] = []
@@ -70,7 +73,7 @@ class PersonPilot:
     def parameters(self) -> dict:
         config = self.stick_map.config
         return {"operator": self.operator, "input": self.stick.describe, "stick_file": config.path,
-                "stick_toml": config.text, "device_codes": DEVICE_CODES}
+                "stick_toml": config.text, "device_codes": DEVICE_CODES, "display": self.screen}
 
     def close(self) -> None:
         self.stick.close()
