@@ -356,3 +356,37 @@ def test_fly_warns_of_a_window_the_predicted_excursions_leave_and_refuses_one_to
     with pytest.raises(ConfigError, match="cannot hold the reticle's 50 mil radius"):
         fly(f14, load_stick(), screen=screen(4000), input_mode="virtual", virtual_pilot="crossover", paced=False,
             duration_s=0.2, countdown_s=0)
+
+
+@pytest.mark.parametrize("name", sorted(SCREENS))
+def test_the_lab_task_shows_a_compensatory_display_and_nothing_else(tmp_path, name):
+    """The K/s task's display: the error marker D tan(error) above the fixed reference, in the marker's colour;
+    every other lit pixel is the reference's (no reticle, no text, no attitude)."""
+    import pygame
+
+    from simpilot.cockpit.compensatory_display import CompensatoryDisplay
+    from simpilot.cockpit.hover_display import display_for
+    from simpilot.cockpit.hud import BACKGROUND, RETICLE, TARGET
+    from simpilot.cockpit.screen import load_screen
+    from simpilot.cockpit.window import open_window
+
+    task = load_task(ROOT / "tasks" / "lab_ks_tracking.toml")
+    assert display_for(task.hud) is CompensatoryDisplay
+    g = SCREENS[name]
+    screen = load_screen(screen_file(tmp_path, name))
+    surface = open_window("test", screen)
+    try:
+        display = CompensatoryDisplay(surface, task.hud, screen=screen, duration_s=10.0, run_in_s=2.0,
+                                      device=lambda: "a notice that must not be drawn")
+        display.draw(task.hud.roles(np.array([1.5])), 5.0)
+        w, h = g["window"]
+        up = g["eye_distance_mm"] * np.tan(1.5 * MIL_PER_DEG / 1000) * g["height_px"] / g["height_mm"]
+        assert surface.get_at((w // 2 + 20, round(h / 2 - up)))[:3] == TARGET
+        assert surface.get_at((w // 2 + 100, h // 2))[:3] == RETICLE  # the reference's right bar
+        lit = np.any(pygame.surfarray.array3d(surface).transpose(1, 0, 2) != BACKGROUND, axis=2)
+        rows, columns = np.nonzero(np.any(lit, axis=1))[0], np.nonzero(np.any(lit, axis=0))[0]
+        assert rows.min() >= round(h / 2 - up) - 6 and rows.max() <= h // 2 + 9  # marker to the reference's mark
+        assert columns.min() >= w // 2 - 121 and columns.max() <= w // 2 + 121  # the reference's bars, no text
+        pygame.image.save(surface, str(tmp_path / f"compensatory-{name}.png"))
+    finally:
+        pygame.quit()

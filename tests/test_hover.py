@@ -358,6 +358,41 @@ def test_a_person_flies_the_hover_through_the_stick_and_the_hover_display(tmp_pa
         close_window()
 
 
+@pytest.mark.parametrize("window", [(1000, 760), (1400, 900)])
+def test_the_hover_display_shows_horizon_and_deck_when_the_ship_is_still_and_keeps_its_instruments_apart(
+        tmp_path, monkeypatch, window):
+    """Ship still, helicopter level: the deck's line lies on the horizon, shorter, so the horizon shows beyond its
+    ends; the top view, the attitude indicator and the height scale do not overlap, nor the legend below them."""
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    import pygame
+
+    from simpilot.cockpit.hover_display import DECK, HoverDisplay
+    from simpilot.cockpit.hud import HORIZON
+    from simpilot.cockpit.screen import load_screen
+    from simpilot.cockpit.window import close_window, open_window
+
+    path = tmp_path / "screen.toml"
+    path.write_text("[screen]\nwidth_mm = 531\nheight_mm = 299\nwidth_px = 1920\nheight_px = 1080\n"
+                    f"eye_distance_mm = 600\n[window]\nwidth_px = {window[0]}\nheight_px = {window[1]}\n")
+    task = load_task(TASK)
+    screen = load_screen(path)
+    surface = open_window("hover", screen)
+    try:
+        d = HoverDisplay(surface, task.hud, screen=screen, duration_s=10.0, run_in_s=2.0, device=lambda: "")
+        d.draw(task.hud.roles(np.zeros(len(task.hud.signals))), 1.0)
+        (cx, cy), R = d.ball_centre, d.ball_radius
+        assert tuple(surface.get_at((int(cx + 0.8 * R), int(cy))))[:3] == HORIZON
+        assert tuple(surface.get_at((int(cx - 0.8 * R), int(cy))))[:3] == HORIZON
+        assert tuple(surface.get_at((int(cx + 0.4 * R), int(cy))))[:3] == DECK
+        view = (d.view_centre[0] + d.view_half_px + 45, d.view_centre[1] + d.view_half_px + 40)  # its tick labels
+        assert cx - R - 12 > view[0] - 45 and cx + R + 12 < d.scale_x - 30  # ball between the view and the scale
+        assert cy + R + 30 < d.legend_top and view[1] < d.legend_top and d.scale_bottom < d.legend_top
+        assert d.legend_top + 3 * 22 < window[1] - 58  # the legend above the device line
+        pygame.image.save(surface, str(tmp_path / f"hover-{window[0]}.png"))
+    finally:
+        close_window()
+
+
 def test_a_two_axis_joystick_flies_the_hover_with_the_collective_and_pedals_on_keys(monkeypatch):
     """A stick with only x and y is taken up for the hover's four controls: W / S and D / A stand in for the axes
     it lacks (the collective's z, the pedals' rz), the stick's own axes for the cyclic."""

@@ -5,9 +5,11 @@ radius is its 2.87 deg): the target symbol at (azimuth, elevation) of the line o
 displaced from the boresight in elevation by the disturbance (the seed's reticle "driven in elevation
 by a sum-of-thirteen sine waves"), so that the displayed error is target minus reticle. Attitude is drawn
 as a horizon line and a bank scale from bank and pitch plus their trim values (a linear vehicle's
-outputs are perturbations about its trimmed turn). Only the target's elevation is required: a
-single-axis compensatory task shows its error as the target's elevation, the reticle at the boresight,
-and no attitude.
+outputs are perturbations about its trimmed turn). Only the target's elevation is required.
+
+``kind = "compensatory"`` asks for a laboratory compensatory display instead (`compensatory_display`): a
+fixed reference and the error marker moving from it (the target's elevation, and azimuth if given), a
+predictor symbol where a predictive display gives one, and nothing else.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class HudSpec:
     pitch_trim_deg: float = 0.0
     reticle_radius_mil: float = 50.0  # seed 000 Sec. 4: 50 mil, the largest allowable LOS error
     tick_mil: float = 10.0            # seed 000 Sec. 4: one tick mark, 10 mil
+    compensatory: bool = False        # a laboratory compensatory display: the error marker and a fixed reference
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -94,13 +97,23 @@ class HoverSpec:
         return {role: given.get(role, 0.0) for role in HOVER_ROLES}
 
 
+#: what a compensatory display draws (the rest of ROLES belongs to the gunsight)
+COMPENSATORY_ROLES = ("target_azimuth", "target_elevation", "predictor_azimuth", "predictor_elevation")
+
+
 def read_hud(sec: Section) -> HudSpec | HoverSpec | None:
     """``[hud]`` of a task file, or None when it has none (such a task cannot be flown by a person); ``kind =
-    "hover"`` gives a hover display, else the gunsight."""
+    "hover"`` gives a hover display, "compensatory" a laboratory compensatory display, else the gunsight."""
     if not sec.data:
         return None
     sec.accept("source")
-    if sec.choice("kind", ("gunsight", "hover"), "gunsight") == "hover":
+    kind = sec.choice("kind", ("gunsight", "compensatory", "hover"), "gunsight")
+    if kind == "compensatory":
+        optional = {role: sec.name(role) if sec.has(role) else "" for role in COMPENSATORY_ROLES[2:]}
+        return HudSpec(target_elevation=sec.name("target_elevation"),
+                       target_azimuth=sec.name("target_azimuth") if sec.has("target_azimuth") else "",
+                       **optional, compensatory=True)
+    if kind == "hover":
         named = {role: sec.name(role) for role in HOVER_ROLES[:3]}
         optional = {role: sec.name(role) if sec.has(role) else "" for role in HOVER_ROLES[3:]}
         return HoverSpec(**named, **optional,

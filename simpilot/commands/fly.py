@@ -113,8 +113,8 @@ def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_m
         raise ConfigError("a virtual pilot drives only --input virtual")
     screen = screen or load_screen()
     prediction = _prediction(task, model if by_name else None)  # the task's own OCM
-    warnings = field_check(screen, task.hud.reticle_radius_mil, excursions(task, prediction)) \
-        if isinstance(task.hud, HudSpec) else []
+    warnings = field_check(screen, 0.0 if task.hud.compensatory else task.hud.reticle_radius_mil,
+                           excursions(task, prediction)) if isinstance(task.hud, HudSpec) else []
     surface = open_window(f"simpilot fly: {task.title}", screen)
     warnings += desktop_mismatch(screen)
     for line in warnings:
