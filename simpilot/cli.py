@@ -189,6 +189,9 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--save", type=file_path, default=None, metavar="OUT.rrd", help="write a Rerun file instead")
     rp.add_argument("--overwrite", action="store_true", help="with --save: replace an existing OUT.rrd")
     rp.add_argument("--web", action="store_true", help="serve the web viewer instead of spawning the native one")
+    rp.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                    help="with --web: the address the web server listens on (default 127.0.0.1, this machine only; "
+                         "0.0.0.0 for every interface)")
     rp.add_argument("--replicas", type=replica_span, default=None, metavar="A:B",
                     help="replay replicas A .. B-1 only (default all)")
 
@@ -290,6 +293,8 @@ def _conflicts(args: argparse.Namespace) -> str | None:
         return "replay: --save conflicts with --web"
     if args.command == "replay" and args.overwrite and not args.save:
         return "replay: --overwrite needs --save"
+    if args.command == "replay" and args.bind != "127.0.0.1" and not args.web:
+        return "replay: --bind needs --web"
     if args.command == "compare" and (args.name == "run") != (args.log is not None):
         return ("compare: `run` takes the LOG.mcap to draw" if args.name == "run"
                 else f"compare: {args.name} takes no log (only `compare run LOG.mcap` does)")

@@ -232,14 +232,40 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_web_serves_the_viewer_connected_to_the_replay(f14_log):
+def listening_addresses(port: int) -> set[str]:
+    """The local addresses a TCP port listens on (from /proc/net/tcp: state 0A)."""
+    found = set()
+    with open("/proc/net/tcp") as table:
+        for row in table.read().splitlines()[1:]:
+            local, state = row.split()[1], row.split()[3]
+            address, hex_port = local.split(":")
+            if state == "0A" and int(hex_port, 16) == port:
+                found.add(socket.inet_ntoa(bytes.fromhex(address)[::-1]))
+    return found
+
+
+def test_web_serves_the_viewer_connected_to_the_replay_on_this_machine_only(f14_log):
     replay = Replay(f14_log, slice(0, 1))
     grpc_port, web_port = free_port(), free_port()
-    url = replay.serve(grpc_port=grpc_port, web_port=web_port)
-    assert url == f"http://localhost:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
-    with urllib.request.urlopen(f"http://localhost:{web_port}/", timeout=10) as page:
-        assert page.status == 200 and b"Rerun" in page.read()
-    replay.recording.disconnect()
+    try:
+        url = replay.serve(grpc_port=grpc_port, web_port=web_port)
+        assert url == f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
+        with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=10) as page:
+            assert page.status == 200 and b"Rerun" in page.read()
+        assert listening_addresses(web_port) == listening_addresses(grpc_port) == {"127.0.0.1"}
+    finally:
+        replay.close()
+    assert replay.server.returncode is not None
+
+
+def test_web_on_a_taken_port_is_one_error(f14_log):
+    replay = Replay(f14_log, slice(0, 1))
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        with pytest.raises(SimpilotError, match="did not start on 127.0.0.1"):
+            replay.serve(grpc_port=taken.getsockname()[1], web_port=free_port())
+    assert replay.server.poll() is not None
 
 
 def pose_rows(log, replica: int, frame: str) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ from ..resources import size_text
 def main(args: argparse.Namespace) -> int:
     if args.save is not None and args.web:
         raise SimpilotError("replay: --save and --web conflict (write a file or serve the web viewer)")
-    from ..viewers.rerun_replay import Replay  # rerun is imported by the commands that draw with it only
+    from ..viewers.rerun_replay import LOCAL, Replay  # rerun is imported by the commands that draw with it only
 
     replay = Replay(args.log, args.replicas)
     c = replay.stream
@@ -22,9 +22,13 @@ def main(args: argparse.Namespace) -> int:
         path = replay.save(args.save, args.overwrite)
         print(f"wrote {path} ({what}, {size_text(path.stat().st_size)})")
     elif args.web:
-        url = replay.serve()
-        print(f"serving {what} in the web viewer at {url} (Ctrl-C stops)", flush=True)
-        threading.Event().wait()  # until Ctrl-C or SIGTERM: the servers live as long as `replay`
+        try:
+            url = replay.serve(args.bind)
+            print(f"serving {what} in the web viewer at {url}, listening on {args.bind} only"
+                  f"{'' if args.bind == LOCAL else ' (every interface this address reaches)'} (Ctrl-C stops)", flush=True)
+            threading.Event().wait()  # until Ctrl-C or SIGTERM
+        finally:
+            replay.close()
     else:
         replay.spawn()
         print(f"sent {what} to the Rerun viewer")

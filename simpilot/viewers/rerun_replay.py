@@ -11,12 +11,16 @@ from __future__ import annotations
 
 import json
 import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
 import tomllib
 import uuid
 from pathlib import Path
 from urllib.parse import quote
 
-import rerun as rr
 
 from ..cockpit.hud_spec import read_hud
 from ..config import Section
@@ -26,8 +30,20 @@ from .blueprint import SHOWN_ROWS, blueprint
 from .scene import Panels, Scene, new_recording, reach, recording_name, spawn_viewer
 
 GRPC_PORT, WEB_PORT = 9876, 9090
+#: where the web server listens unless asked otherwise: this machine only
+LOCAL = "127.0.0.1"
+#: how long the web server may take to listen
+SERVER_START_S = 30.0
 #: how long one block may take to reach its viewer or file
 BLOCK_TIMEOUT_S = 600.0
+
+
+def _listening(host: str, port: int) -> bool:
+    try:
+        with socket.create_connection((host, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
 
 
 def log_panels(log: LogStream) -> Panels:
@@ -106,18 +122,44 @@ class Replay:
             raise
         return rrd
 
-    def serve(self, grpc_port: int = GRPC_PORT, web_port: int = WEB_PORT) -> str:
-        """Serve the replay over gRPC (kept in this process's memory, the oldest dropped beyond the server's
-        1 GiB) and the web viewer connected to it, for as long as this object lives; returns the web
-        viewer's address."""
-        uri = self.recording.serve_grpc(grpc_port=grpc_port, default_blueprint=self.blueprint)
-        reach(self.recording, f"the gRPC server on port {grpc_port} (is the port taken?)")
-        try:
-            rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=uri)
-        except RuntimeError as exc:
-            raise SimpilotError(f"could not serve the web viewer on port {web_port}: {exc}") from None
-        self._send(f"the gRPC server at {uri}")
-        return f"http://localhost:{web_port}/?url={quote(uri, safe='')}"
+    def serve(self, bind: str = LOCAL, grpc_port: int = GRPC_PORT, web_port: int = WEB_PORT) -> str:
+        """Serve the replay to the web viewer: Rerun's own server (``rerun --serve-web``, a child process that
+        keeps the recording, the oldest dropped beyond 1 GiB, and hosts the viewer) listening on `bind` only
+        (default this machine: `LOCAL`), sent every block; returns the web viewer's address. `close` stops it."""
+        command = [sys.executable, "-m", "rerun", "--serve-web", "--bind", bind, "--web-viewer-port", str(web_port),
+                   "--port", str(grpc_port), "--server-memory-limit", "1GiB"]
+        self._errors = tempfile.TemporaryFile(mode="w+")
+        self.server = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                       stderr=self._errors, start_new_session=True)
+        host = "localhost" if bind in ("0.0.0.0", "::") else bind
+        deadline = time.monotonic() + SERVER_START_S
+        while not all(_listening(host, port) for port in (grpc_port, web_port)):
+            if self.server.poll() is not None or time.monotonic() > deadline:
+                self.close()
+                raise SimpilotError(f"the Rerun web server did not start on {bind} ports {grpc_port}, {web_port} "
+                                    f"(is a port taken?): {self._said()}")
+            time.sleep(0.05)
+        uri = f"rerun+http://{host}:{grpc_port}/proxy"
+        self.recording.connect_grpc(uri, default_blueprint=self.blueprint)
+        self._send(f"the Rerun server at {uri}")
+        return f"http://{host}:{web_port}/?url={quote(uri, safe='')}"
+
+    def _said(self) -> str:
+        self._errors.seek(0)
+        lines = [line.strip() for line in self._errors.read().splitlines() if line.strip()]
+        return lines[-1] if lines else "it said nothing"
+
+    def close(self) -> None:
+        """Stop the web server `serve` started (if any)."""
+        server = getattr(self, "server", None)
+        if server is not None and server.poll() is None:
+            self.recording.disconnect()
+            server.terminate()
+            try:
+                server.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
 
     def spawn(self) -> None:
         """Send the replay to a native Rerun viewer started for it."""
