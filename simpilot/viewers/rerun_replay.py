@@ -21,7 +21,6 @@ import uuid
 from pathlib import Path
 from urllib.parse import quote
 
-
 from ..cockpit.hud_spec import read_hud
 from ..config import Section
 from ..errors import ConfigError, SimpilotError
