@@ -44,6 +44,11 @@ def test_the_ocm_through_the_virtual_stick_flies_as_the_ocm_itself(f14, tmp_path
     display = json.loads(person.metadata["pilot_parameters"])["display"]
     assert display["display_file"].endswith("screen.toml") and display["window_px"] == [1000, 760]
     assert display["px_per_mil"] == pytest.approx(600 * np.tan(1e-3) * 1920 / 531)
+    from simpilot.viewers.rerun_replay import Replay
+    from tests.test_replay import recording_name
+
+    rrd = Replay(flight.outcome.log_path).save(tmp_path / "person.rrd")
+    assert recording_name(rrd) == "f14_tracking / person / seed 4 / virtual"
     assert model.metadata["operator"] == "model"
     for name in ("delta_ep_in", "delta_ap_in", "mu_error_deg", "lambda_deg"):
         np.testing.assert_allclose(person[name], model[name], rtol=1e-9, atol=1e-12)

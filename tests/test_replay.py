@@ -125,7 +125,7 @@ def test_replay_writes_every_replica_with_the_blueprint_of_the_first_four(f14_lo
     assert out.startswith(f"wrote {rrd} ({N_TICKS} tick(s) of {N_REPLICAS} replica(s) of {f14_log}, ")
     assert len(out.strip().splitlines()) == 1
     assert [r.application_id for r in RrdReader(rrd).recordings()] == ["simpilot"]
-    assert recording_name(rrd) == f"f14_tracking / crossover / seed {SEED}"
+    assert recording_name(rrd) == f"f14_tracking / crossover / seed {SEED} / model"
     log = read_log(f14_log)
     tick_ns = np.round(log.time_s * 1e9).astype(np.int64)
     got = entities(rrd)
@@ -306,7 +306,7 @@ def test_the_live_sink_streams_what_a_replay_of_the_log_shows(a4, tmp_path):
             if column != "rerun.controls.RowId":
                 assert live[entity][column].to_pylist() == table[column].to_pylist(), (entity, column)
     assert views(live_rrd) == views(replayed)
-    assert recording_name(live_rrd) == "a4_windup_turn / none / seed 0"
+    assert recording_name(live_rrd) == "a4_windup_turn / none / seed 0 / model"
 
 
 def test_the_live_sink_reads_only_what_it_draws():

@@ -22,7 +22,7 @@ class RerunLive:
     """Loop sink streaming replicas 0 .. `replicas`-1 of a run to Rerun, one batch of columns every
     `every_ticks` ticks (and the rest at `close`): to a Rerun viewer it spawns (default), to a running one
     at `url` (e.g. ``rerun+http://127.0.0.1:9876/proxy``), or to the file `save` (an .rrd, for tests and
-    headless runs). The recording is named by `recording_name(task, pilot, seed, variant)`.
+    headless runs). The recording is named by `recording_name(task, pilot, seed, variant)` (a model's run).
 
     What a run passes: `task` its task file's stem (``task.path.stem``), `pilot` the pilot's name, `seed`
     the run's seed, `variant` ``task.variant``; `scores` ``task.scores``, `controls` ``task.controls``,

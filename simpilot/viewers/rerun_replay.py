@@ -67,7 +67,7 @@ def log_panels(log: LogStream) -> Panels:
 def log_name(log: LogStream) -> str:
     meta = log.metadata
     return recording_name(Path(meta.get("task_path", "task")).stem, meta.get("pilot", "?"), meta.get("seed", "?"),
-                          meta.get("task_variant") or None)
+                          meta.get("task_variant") or None, meta.get("operator", "?"))
 
 
 class Replay:

@@ -37,10 +37,10 @@ PURSUIT_PATH = "pursuit"
 VIEWER_TIMEOUT_S = 10.0
 
 
-def recording_name(task: str, pilot: str, seed: int | str, variant: str | None = None) -> str:
-    """``f14_tracking / ocm / seed 3`` (``f14_tracking (motion) / ...`` for a variant): `task` the task
-    file's stem."""
-    return f"{task}{f' ({variant})' if variant else ''} / {pilot} / seed {seed}"
+def recording_name(task: str, pilot: str, seed: int | str, variant: str | None = None, operator: str = "model") -> str:
+    """``f14_tracking / ocm / seed 3 / model`` (``f14_tracking (motion) / ...`` for a variant): `task` the task
+    file's stem, `operator` who flew it (model, person, or virtual: a model pilot through the virtual stick)."""
+    return f"{task}{f' ({variant})' if variant else ''} / {pilot} / seed {seed} / {operator}"
 
 
 @dataclass(frozen=True)
