@@ -312,7 +312,7 @@ def test_the_live_sink_streams_what_a_replay_of_the_log_shows(a4, tmp_path):
 def test_the_live_sink_reads_only_what_it_draws():
     live = RerunLive("f14_tracking", "ocm", 3, scores=ERRORS + CONTROLS, controls=CONTROLS, disturbance=DISTURBANCE,
                      save=Path("unused.rrd"))
-    assert live.signals == tuple(ERRORS + CONTROLS + DISTURBANCE) and live.name == "f14_tracking / ocm / seed 3"
+    assert live.signals == tuple(ERRORS + CONTROLS + DISTURBANCE) and live.name == "f14_tracking / ocm / seed 3 / model"
     for kw, message in ((dict(replicas=5), "1 to 4 replicas, not 5"), (dict(every_ticks=0), "every N >= 1 ticks"),
                         (dict(url="rerun+http://127.0.0.1:9876/proxy", save=Path("x.rrd")), "not both")):
         with pytest.raises(SimulationError, match=message):
