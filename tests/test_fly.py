@@ -395,3 +395,42 @@ def test_the_lab_task_shows_a_compensatory_display_and_nothing_else(tmp_path, na
         pygame.image.save(surface, str(tmp_path / f"compensatory-{name}.png"))
     finally:
         pygame.quit()
+
+
+def test_the_end_screen_sets_the_scores_in_columns_beside_the_band_of_the_models_own_runs(tmp_path):
+    """A virtual flight into the scoring window: one row per score, its columns aligned, the OCM's prediction and
+    where 95 % of 100 OCM runs of that window fall (reproducible from the flight's seed); the screen draws the same
+    rows in columns (saved for a look)."""
+    import pygame
+
+    from simpilot.cockpit.hud import Hud
+    from simpilot.cockpit.screen import load_screen
+    from simpilot.cockpit.window import open_window
+    from simpilot.commands.fly import model_spread, results, text_lines
+
+    task = load_task(ROOT / "tasks" / "lab_ks_tracking.toml")
+    duration = task.run_in_s + 10.0
+    flight = fly(task, load_stick(), input_mode="virtual", virtual_pilot="ocm", paced=False, seed=3,
+                 duration_s=duration, countdown_s=0)
+    header = next(line for line in flight.lines if "OCM predicted" in line)
+    assert "virtual" in header and "95 % of OCM runs" in header
+    table = [line for line in flight.lines if line.startswith(("  error_deg", "  u "))]
+    assert len(table) == 2 and len({len(line.split("  ")[0]) for line in table}) == 1
+    ends = {line.index(line.split()[1]) + len(line.split()[1]) for line in [*table]}  # the flown column's right edge
+    assert len(ends) == 1
+    ocm = task.make_pilot("ocm")
+    spread = model_spread(task, ocm, 3, duration)
+    assert spread == model_spread(task, ocm, 3, duration)  # the same seed, the same band
+    for name, (lo, hi) in spread.items():
+        assert lo < flight.prediction.rms(name) < hi, name
+        assert f"{lo:.4g} - {hi:.4g}" in next(line for line in table if line.split()[0] == name)
+    screen = load_screen()
+    surface = open_window("end", screen)
+    try:
+        hud = Hud(surface, task.hud, screen=screen, duration_s=duration, run_in_s=task.run_in_s, device=lambda: "")
+        rows = results(task, flight.outcome, flight.prediction, "a virtual stick", "virtual", spread)
+        hud.end_screen(rows + ["real time: " + "a very long timing line " * 8], 0.0)
+        pygame.image.save(surface, str(tmp_path / "end.png"))
+    finally:
+        pygame.quit()
+    assert text_lines(rows)[2:5] == flight.lines[2:5]

@@ -173,17 +173,45 @@ class Hud:
                 pygame.display.flip()
                 pygame.time.wait(15)
 
-    def end_screen(self, lines: list[str], wait_s: float) -> None:
-        """The run's results as text; held until a key, a click or the window's close, at most `wait_s`."""
+    def end_screen(self, rows: list[str | tuple[str, ...]], wait_s: float) -> None:
+        """The run's results; held until a key, a click or the window's close, at most `wait_s`. A row is a line
+        of text (wrapped at the window's edge) or a tuple of cells, set in columns as wide as their widest cell
+        (the numbers, between the first two cells and the last, right-aligned)."""
         self.surface.fill(BACKGROUND)
-        for i, line in enumerate(lines):
-            self._write(line, (40, 40 + 30 * i))
+        w = self.surface.get_size()[0]
+        cells = [r for r in rows if isinstance(r, tuple)]
+        widths = [max(self.font.size(r[i])[0] for r in cells if i < len(r)) for i in range(max(map(len, cells), default=0))]
+        y = 40
+        for row in rows:
+            if isinstance(row, tuple):
+                x = 40
+                for i, (cell, width) in enumerate(zip(row, widths)):
+                    right = 1 < i < len(row) - 1  # the numbers
+                    self._write(cell, (x + (width - self.font.size(cell)[0] if right else 0), y))
+                    x += width + 24
+                y += 30
+                continue
+            for line in self._wrapped(row, w - 80):
+                self._write(line, (40, y))
+                y += 30
         pygame.display.flip()
         until = pygame.time.get_ticks() + int(wait_s * 1000)
         while pygame.time.get_ticks() < until:
             if any(e.type in (pygame.QUIT, pygame.KEYDOWN, pygame.MOUSEBUTTONDOWN) for e in pygame.event.get()):
                 return
             pygame.time.wait(30)
+
+    def _wrapped(self, text: str, width_px: int) -> list[str]:
+        """`text` in lines no wider than `width_px` (broken at spaces; a word wider than that stands alone)."""
+        lines, line = [], ""
+        for word in text.split(" "):
+            trial = f"{line} {word}" if line else word
+            if line and self.font.size(trial)[0] > width_px:
+                lines.append(line)
+                line = word
+            else:
+                line = trial
+        return lines + [line]
 
     def close(self) -> None:
         """The window is the fly command's to close."""

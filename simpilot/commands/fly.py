@@ -15,6 +15,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .. import progress
 from ..blocks import Pilot
 from ..cockpit.hud_spec import MIL_PER_DEG, HudSpec
@@ -42,14 +44,14 @@ class Flight:
     warnings: list[str]            # of the display (its field of view, its pixels), printed before the run
 
 
-def _prediction(task: Task, designed: Pilot | None) -> Prediction | None:
-    """The OCM's predicted scores (of `designed` when it is the task's OCM already made)."""
+def _ocm(task: Task, designed: Pilot | None) -> Pilot | None:
+    """The task's OCM, whose predictions the end screen shows (`designed` when it is that OCM already made)."""
     if not task.pilots.has("ocm"):
         return None
     if designed is None or designed.name != "ocm":
         with progress.stage("designing the OCM for the end screen"):
             designed = task.make_pilot("ocm")
-    return designed.predict(task.plant)
+    return designed
 
 
 def excursions(task: Task, prediction: Prediction | None) -> dict[str, tuple[float, str]]:
@@ -64,26 +66,60 @@ def excursions(task: Task, prediction: Prediction | None) -> dict[str, tuple[flo
             if name and prediction.rms(name) is not None}
 
 
-def results(task: Task, outcome: RunOutcome, prediction: Prediction | None, device: str,
-            operator: str = "person") -> list[str]:
-    """The end screen: the flown RMS scores beside the OCM's predicted ones, and the timing."""
+#: a table row of the end screen: its cells, placed in aligned columns (a plain string is a line of text)
+Row = tuple[str, ...]
+#: the model runs that give the predicted scores' spread (the run's seed with this spawn key: reproducible)
+INTERVAL_REPLICAS, INTERVAL_SPAWN_KEY = 100, (1,)
+
+
+def model_spread(task: Task, ocm: Pilot, seed: int, duration_s: float) -> dict[str, tuple[float, float]] | None:
+    """The 2.5 and 97.5 percentiles of each score over `INTERVAL_REPLICAS` runs of the task's OCM as long as the
+    flight (drawn from SeedSequence(seed, spawn_key=INTERVAL_SPAWN_KEY)): where 95 % of the model's own runs of
+    that window fall, so a person's one run is read against a band, not a point. None on a nonlinear vehicle
+    (its runs are too slow to wait for; `simpilot montecarlo` gives them)."""
+    vehicle = task.make_vehicle()
+    try:
+        if not vehicle.linear:
+            return None
+    finally:
+        vehicle.close()
+    with progress.stage(f"{INTERVAL_REPLICAS} runs of the OCM for the predictions' spread"):
+        runs = run(task, ocm, n_replicas=INTERVAL_REPLICAS, duration_s=duration_s,
+                   seed=np.random.SeedSequence(seed, spawn_key=INTERVAL_SPAWN_KEY)).scores
+    return {name: (float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5))) for name, v in runs.items()}
+
+
+def results(task: Task, outcome: RunOutcome, prediction: Prediction | None, device: str, operator: str = "person",
+            spread: dict[str, tuple[float, float]] | None = None) -> list[str | Row]:
+    """The end screen: the flown RMS scores beside the OCM's predicted ones (and where 95 % of its runs fall), the
+    timing and the log."""
     res = outcome.result
-    lines = [task.title, f"flown with {device}: {res.time_s:.1f} s, {res.status}"]
+    rows: list[str | Row] = [task.title, f"flown with {device}: {res.time_s:.1f} s, {res.status}"]
     lo, hi = outcome.window_s
     units = task.signals.units
     if outcome.scores:
-        flown = "you" if operator == "person" else operator
-        lines.append(f"RMS over {lo:.1f}-{hi:.1f} s   {flown:>10}  OCM predicted")
+        rows.append(("", f"RMS over {lo:.1f}-{hi:.1f} s", "you" if operator == "person" else operator,
+                     "OCM predicted", "95 % of OCM runs" if spread else "", "unit"))
         for name, values in outcome.scores.items():
-            predicted = "" if prediction is None else f"{prediction.rms(name):10.4g}"
-            lines.append(f"  {name:<18} {mean_ci(values).mean:10.4g} {predicted}  {units[name]}")
+            predicted = "" if prediction is None else f"{prediction.rms(name):.4g}"
+            band = f"{spread[name][0]:.4g} - {spread[name][1]:.4g}" if spread and name in spread else ""
+            rows.append(("", name, f"{mean_ci(values).mean:.4g}", predicted, band, units[name]))
     else:
-        lines.append(f"no scores: the run ended before the scoring window starts at {lo:.1f} s")
+        rows.append(f"no scores: the run ended before the scoring window starts at {lo:.1f} s")
     if res.timing is not None:
-        lines.append(res.timing.summary())
+        rows.append(res.timing.summary())
     if outcome.log_path is not None:
-        lines.append(f"log: {outcome.log_path}")
-    return lines
+        rows.append(f"log: {outcome.log_path}")
+    return rows
+
+
+def text_lines(rows: list[str | Row]) -> list[str]:
+    """The end screen as monospace text: each table's columns padded to their widest cell."""
+    widths = [max(len(r[i]) for r in rows if isinstance(r, tuple)) for i in range(max(
+        (len(r) for r in rows if isinstance(r, tuple)), default=0))]
+    return [r if isinstance(r, str) else "  ".join(c.rjust(w) if 1 < i < len(r) - 1 else c.ljust(w)
+                                                   for i, (c, w) in enumerate(zip(r, widths))).rstrip()
+            for r in rows]
 
 
 def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_mode: str = "auto",
@@ -112,7 +148,8 @@ def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_m
     elif virtual_pilot is not None:
         raise ConfigError("a virtual pilot drives only --input virtual")
     screen = screen or load_screen()
-    prediction = _prediction(task, model if by_name else None)  # the task's own OCM
+    ocm = _ocm(task, model if by_name else None)  # the task's own
+    prediction = None if ocm is None else ocm.predict(task.plant)
     warnings = field_check(screen, 0.0 if task.hud.compensatory else task.hud.reticle_radius_mil,
                            excursions(task, prediction)) if isinstance(task.hud, HudSpec) else []
     surface = open_window(f"simpilot fly: {task.title}", screen)
@@ -130,13 +167,15 @@ def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_m
         with progress.bar(duration, "real time" if paced else "run") as line:
             outcome = run(task, person, seed=seed, duration_s=duration, realtime=paced, log_path=log,
                           progress=progress.run_ticks(line, task.dt_s), viewers=(hud,))
-        lines = results(task, outcome, prediction, stick_input.describe, person.operator)
+        spread = model_spread(task, ocm, seed, duration) if outcome.scores and ocm is not None else None
+        rows = results(task, outcome, prediction, stick_input.describe, person.operator, spread)
         if model is not None:  # a model pilot flew the virtual stick: it is held to its own prediction
             own = prediction if by_name and model.name == "ocm" else model.predict(task.plant)  # the OCM's: made
             lo, hi = outcome.window_s
-            lines += far_from_prediction(own, outcome.scores, model.name, task.signals.units, hi - lo,
-                                         task.measurement_s)
-        hud.end_screen(lines + ["", "any key or click closes"], 0.0 if headless() else end_wait_s)
+            rows += far_from_prediction(own, outcome.scores, model.name, task.signals.units, hi - lo,
+                                        task.measurement_s)
+        lines = text_lines(rows)
+        hud.end_screen(rows + ["", "any key or click closes"], 0.0 if headless() else end_wait_s)
         return Flight(outcome, prediction, lines, hud.frames, warnings)
     finally:
         close_window()
