@@ -1,4 +1,4 @@
-"""Command line: ``simpilot run | fly | replay | fit | info | predict | montecarlo | compare | hq | recover``.
+"""Command line: ``simpilot run | fly | replay | fit | info | predict | montecarlo | compare | hq | study | recover``.
 
 Exit codes: 0 done, 1 a Monte Carlo check disagrees, 2 bad input or an error (one line on stderr),
 130 / 143 interrupted by SIGINT (Ctrl-C) / SIGTERM, 141 the output pipe was closed (``| head``).
@@ -21,7 +21,7 @@ from .catalogue import COMPARISON_HELP, DISTURBANCE_KINDS, ENV_SCHEDULER, FITTED
 from .errors import ConfigError, Interrupted, SimpilotError
 
 #: the commands, each a module of `simpilot.commands` with ``main(args) -> exit code``, imported when it runs
-COMMANDS = ("run", "fly", "replay", "fit", "info", "montecarlo", "predict", "compare", "recover", "hq")
+COMMANDS = ("run", "fly", "replay", "fit", "info", "montecarlo", "predict", "compare", "recover", "hq", "study")
 #: ``montecarlo --resume`` without a table: the campaign's latest
 RESUME_LATEST = Path("(latest)")
 EXIT_ERROR, EXIT_PIPE = 2, 128 + signal.SIGPIPE
@@ -274,6 +274,24 @@ def _parser() -> argparse.ArgumentParser:
     hq.add_argument("--variant", default=None, help="a [variants.NAME] of the task (see `simpilot info TASK`)")
     hq.add_argument("--disturbance", choices=DISTURBANCE_KINDS, default=None,
                     help="override the task's disturbance (the OCM always models it by its filter)")
+
+    st = sub.add_parser("study", help="an experiment with people or virtual subjects: fly a subject's runs, or report")
+    st_sub = st.add_subparsers(dest="action", required=True, parser_class=_Parser)
+    st_run = st_sub.add_parser("run", help="fly a subject's sequence of the study, from its first unfinished run")
+    st_run.add_argument("study", type=file_path, help="a study file (e.g. studies/f14_section4.toml)")
+    st_run.add_argument("--subject", required=True, help="the subject's id in the study file (e.g. S01)")
+    st_run.add_argument("--input", choices=STICK_INPUTS, default="auto",
+                        help="a person's stick (as fly's --input; a virtual subject flies the virtual stick)")
+    st_run.add_argument("--unpaced", action="store_true", help="virtual subjects fly as fast as they can")
+    st_run.add_argument("--stick", type=file_path, default=None, help="stick file (default: the shipped stick.toml)")
+    st_run.add_argument("--display", type=file_path, default=None, help="display file (default: the shipped screen.toml)")
+    st_run.add_argument("--folder", type=file_path, default=None,
+                        help="the study's folder of tables and logs (default logs/studies/STUDY)")
+    st_rep = st_sub.add_parser("report", help="the study's scores per condition beside the models', the fits, plots")
+    st_rep.add_argument("study", type=file_path, help="a study file")
+    st_rep.add_argument("--folder", type=file_path, default=None,
+                        help="the study's folder of tables and logs (default logs/studies/STUDY)")
+    st_rep.add_argument("--out", type=file_path, default=None, help="where the report goes (default FOLDER/report)")
 
     rc = sub.add_parser("recover", help="finalise what a killed run's LOG.mcap.partial holds")
     rc.add_argument("log", type=file_path, help="the LOG.mcap.partial a killed run left (recovered as LOG.mcap)")

@@ -42,6 +42,7 @@ README = ROOT / "README.md"
 NEEDS_DISPLAY = (
     (re.compile(r"simpilot fly (?!.*--input virtual)"), "a window and a person at the stick"),
     (re.compile(r"^(?!SDL_VIDEODRIVER=dummy).*simpilot fly .*--input virtual"), "a window (no dummy video driver)"),
+    (re.compile(r"^(?!SDL_VIDEODRIVER=dummy).*simpilot study run "), "a window and a person at the stick"),
     (re.compile(r"simpilot replay (?!.*--save)"), "a spawned Rerun viewer"),
     (re.compile(r"--rerun\b"), "a spawned Rerun viewer"),
     (re.compile(r"rerun run\.rrd"), "the Rerun viewer"),

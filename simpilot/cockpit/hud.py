@@ -27,7 +27,7 @@ import pygame
 from ..blocks import Stream
 from .hud_spec import MIL_PER_DEG, HudSpec
 from .screen import Screen
-from .window import ends_run
+from .window import close_window, ends_run, open_window
 
 BACKGROUND = (8, 12, 10)
 RETICLE = (40, 255, 110)
@@ -215,3 +215,26 @@ class Hud:
 
     def close(self) -> None:
         """The window is the fly command's to close."""
+
+
+def message_screen(title: str, screen: Screen, lines: list[str], wait_s: float) -> None:
+    """A window of its own showing `lines` (a study's break) until a key, a click or `wait_s` (Esc or closing
+    it: KeyboardInterrupt, as Ctrl-C)."""
+    surface = open_window(title, screen)
+    try:
+        font = pygame.font.Font(None, 40)
+        surface.fill(BACKGROUND)
+        for i, line in enumerate(lines):
+            label = font.render(line, True, TEXT)
+            surface.blit(label, label.get_rect(center=(surface.get_width() / 2, surface.get_height() / 3 + 50 * i)))
+        pygame.display.flip()
+        until = pygame.time.get_ticks() + int(wait_s * 1000)
+        while pygame.time.get_ticks() < until:
+            for event in pygame.event.get():
+                if ends_run(event):
+                    raise KeyboardInterrupt
+                if event.type in (pygame.KEYDOWN, pygame.MOUSEBUTTONDOWN):
+                    return
+            pygame.time.wait(30)
+    finally:
+        close_window()

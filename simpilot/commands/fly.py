@@ -72,8 +72,9 @@ Row = tuple[str, ...]
 INTERVAL_REPLICAS, INTERVAL_SPAWN_KEY = 100, (1,)
 
 
-def model_spread(task: Task, ocm: Pilot, seed: int, duration_s: float) -> dict[str, tuple[float, float]] | None:
-    """The 2.5 and 97.5 percentiles of each score over `INTERVAL_REPLICAS` runs of the task's OCM as long as the
+def model_spread(task: Task, ocm: Pilot, seed: int, duration_s: float,
+                 replicas: int = INTERVAL_REPLICAS) -> dict[str, tuple[float, float]] | None:
+    """The 2.5 and 97.5 percentiles of each score over `replicas` runs of the task's OCM as long as the
     flight (drawn from SeedSequence(seed, spawn_key=INTERVAL_SPAWN_KEY)): where 95 % of the model's own runs of
     that window fall, so a person's one run is read against a band, not a point. None on a nonlinear vehicle
     (its runs are too slow to wait for; `simpilot montecarlo` gives them)."""
@@ -83,8 +84,8 @@ def model_spread(task: Task, ocm: Pilot, seed: int, duration_s: float) -> dict[s
             return None
     finally:
         vehicle.close()
-    with progress.stage(f"{INTERVAL_REPLICAS} runs of the OCM for the predictions' spread"):
-        runs = run(task, ocm, n_replicas=INTERVAL_REPLICAS, duration_s=duration_s,
+    with progress.stage(f"{replicas} runs of the OCM for the predictions' spread"):
+        runs = run(task, ocm, n_replicas=replicas, duration_s=duration_s,
                    seed=np.random.SeedSequence(seed, spawn_key=INTERVAL_SPAWN_KEY)).scores
     return {name: (float(np.percentile(v, 2.5)), float(np.percentile(v, 97.5))) for name, v in runs.items()}
 
@@ -124,12 +125,14 @@ def text_lines(rows: list[str | Row]) -> list[str]:
 
 def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_mode: str = "auto",
         virtual_pilot: str | Pilot | None = None, paced: bool = True, seed: int = 0, duration_s: float | None = None,
-        log: LogRequest | None = None, countdown_s: int = COUNTDOWN_S, end_wait_s: float = END_SCREEN_S) -> Flight:
+        log: LogRequest | None = None, countdown_s: int = COUNTDOWN_S, end_wait_s: float = END_SCREEN_S,
+        band_replicas: int | None = INTERVAL_REPLICAS) -> Flight:
     """One flight of `task` in a window (see the module) on `screen` (default the shipped display file);
     `virtual_pilot` is the model pilot that drives a virtual joystick (`input_mode` "virtual"): one of the task's
     by name (default the OCM), or a block (e.g. an OCM of other parameters: a "person" with known ones); it may
     fly unpaced (`paced=False`). A window whose field of view cannot hold the reticle is refused; one that the
-    OCM's predicted excursions leave is warned of on stderr before the run."""
+    OCM's predicted excursions leave is warned of on stderr before the run. The end screen's band of the OCM's
+    own runs takes `band_replicas` of them (0 or None: no band)."""
     from ..cockpit.hover_display import display_for
     from ..cockpit.inputs import PygameInput
     from ..cockpit.window import close_window, desktop_mismatch, headless, open_window
@@ -167,7 +170,9 @@ def fly(task: Task, stick: StickConfig, *, screen: Screen | None = None, input_m
         with progress.bar(duration, "real time" if paced else "run") as line:
             outcome = run(task, person, seed=seed, duration_s=duration, realtime=paced, log_path=log,
                           progress=progress.run_ticks(line, task.dt_s), viewers=(hud,))
-        spread = model_spread(task, ocm, seed, duration) if outcome.scores and ocm is not None else None
+        spread = None
+        if outcome.scores and ocm is not None and band_replicas:
+            spread = model_spread(task, ocm, seed, duration, band_replicas)
         rows = results(task, outcome, prediction, stick_input.describe, person.operator, spread)
         if model is not None:  # a model pilot flew the virtual stick: it is held to its own prediction
             own = prediction if by_name and model.name == "ocm" else model.predict(task.plant)  # the OCM's: made
