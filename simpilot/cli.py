@@ -276,7 +276,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="override the task's disturbance (the OCM always models it by its filter)")
 
     st = sub.add_parser("study", help="an experiment with people or virtual subjects: fly a subject's runs, or report")
-    st_sub = st.add_subparsers(dest="action", required=True, parser_class=_Parser)
+    st_sub = st.add_subparsers(dest="action", required=True, parser_class=_Parser,
+                               help="run: fly a subject's runs; report: the study's report")
     st_run = st_sub.add_parser("run", help="fly a subject's sequence of the study, from its first unfinished run")
     st_run.add_argument("study", type=file_path, help="a study file (e.g. studies/f14_section4.toml)")
     st_run.add_argument("--subject", required=True, help="the subject's id in the study file (e.g. S01)")

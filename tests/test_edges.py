@@ -237,8 +237,13 @@ def _alive(pid: int) -> bool:
 
 def test_every_positional_and_option_is_documented():
     parser = _parser()
-    missing = [f"{name} {a.option_strings or a.dest}" for name, sub in parser.subparsers.choices.items()
-               for a in sub._actions if not a.help]
+    parsers = dict(parser.subparsers.choices)
+    for name, sub in list(parsers.items()):  # a command's own commands (study run, study report)
+        for action in sub._actions:
+            if isinstance(action.choices, dict):
+                parsers.update({f"{name} {k}": v for k, v in action.choices.items()})
+    missing = [f"{name} {a.option_strings or a.dest}" for name, sub in parsers.items() for a in sub._actions
+               if not a.help]
     assert missing == []
     fit_help = parser.subparsers.choices["fit"].format_help()
     assert "observation_noise_ratio_db, motor_noise_ratio_db, delay_s" in " ".join(fit_help.split())
