@@ -24,7 +24,7 @@ from simpilot.task import load_task
 from simpilot.viewers.rerun_live import RerunLive
 from simpilot.viewers.rerun_replay import Replay
 from simpilot.cockpit.hud_spec import MIL_PER_DEG
-from tests.conftest import ROOT, TASK
+from tests.conftest import ROOT, SMALL, TASK
 
 A4 = ROOT / "tasks" / "a4_windup_turn.toml"
 N_REPLICAS, SEED, DURATION_S = 6, 2, 3.0
@@ -97,6 +97,14 @@ def values(table: pa.Table, component: str, width: int) -> np.ndarray:
 
 def times_ns(table: pa.Table) -> np.ndarray:
     return table["sim_time"].cast(pa.int64()).to_numpy()
+
+
+def blueprint_values(rrd: Path, component: str) -> list:
+    """Every value of a blueprint component (e.g. "TimePanelBlueprint:time_selection") in the recording's file."""
+    reader = RrdReader(rrd)
+    (store,) = reader.blueprints()
+    return [batch[component].to_pylist()[0][0] for batch in (c.to_record_batch() for c in reader.stream(store=store).to_chunks())
+            if component in batch.schema.names]
 
 
 def views(rrd: Path) -> set[tuple[str, str, str]]:
@@ -289,9 +297,16 @@ def test_a_log_with_poses_replays_the_pursuit_in_3d(a4, tmp_path):
             translation, quaternion = pose_rows(log, r, frame)
             np.testing.assert_allclose(values(table, "Transform3D:translation", 3), translation, rtol=1e-6)
             np.testing.assert_allclose(values(table, "Transform3D:quaternion", 4), quaternion, atol=1e-6)
+        for frame in ("pursuer", "target"):  # each aircraft's trail: its positions, shown over the last TRAIL_S
+            trail = got[f"/pursuit/trails/replica_{r}/{frame}"]
+            np.testing.assert_allclose(values(trail, "Points3D:positions", 3), pose_rows(log, r, frame)[0], rtol=1e-6)
     statics = static(rrd)
     assert all("Boxes3D:half_sizes" in statics[f] for f in frames)
-    assert ("3D", "pursuit (ft)", "/pursuit") in views(rrd)
+    assert ("3D", "pursuit (ft): following replica_0/pursuer", "/pursuit") in views(rrd)
+    assert blueprint_values(rrd, "EyeControls3D:tracking_entity") == ["/pursuit/replica_0/pursuer"]  # the chase camera
+    (ranges,) = blueprint_values(rrd, "VisibleTimeRanges:ranges")
+    assert ranges["timeline"] == "sim_time" and ranges["range"]["start"] == -20_000_000_000
+    assert blueprint_values(rrd, "TimePanelBlueprint:time_selection") == []  # 1 s of a 20 s run-in: no window
 
 
 def test_the_live_sink_streams_what_a_replay_of_the_log_shows(a4, tmp_path):
@@ -299,7 +314,7 @@ def test_the_live_sink_streams_what_a_replay_of_the_log_shows(a4, tmp_path):
     replayed = tmp_path / "a4-first-two.rrd"
     save(path, replayed, slice(0, 2))
     live, logged = entities(live_rrd), entities(replayed)
-    assert set(live) == set(logged) and len(live) == 2 * 5 + 2 * 2  # panels, HUD target and reticle, two frames
+    assert set(live) == set(logged) and len(live) == 2 * 5 + 2 * 2 * 2  # panels, HUD, two frames and their trails
     for entity, table in logged.items():
         assert live[entity].num_rows == table.num_rows == 100, entity
         for column in table.schema.names:
@@ -329,3 +344,13 @@ def test_without_a_display_the_viewer_is_one_error_and_no_log_is_left(tmp_path, 
     assert capsys.readouterr().err == ("simpilot: error: live view: no display for the Rerun viewer "
                                        "(neither DISPLAY nor WAYLAND_DISPLAY is set)\n")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_time_panel_selects_the_scoring_window(tmp_path):
+    """A run past its run-in: the replay's time panel selects the scoring window, from the run-in to the end."""
+    from simpilot.cli import main as main_cli
+
+    log = tmp_path / "lab.mcap"
+    assert main_cli(["run", str(SMALL), "--duration", "6", "--log", str(log)]) == 0
+    rrd = Replay(log).save(tmp_path / "lab.rrd")
+    assert blueprint_values(rrd, "TimePanelBlueprint:time_selection") == [{"min": 5_000_000_000, "max": 6_000_000_000}]

@@ -20,13 +20,14 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
 
-def live_view(task: Task, pilot: str, seed: int):
+def live_view(task: Task, pilot: str, seed: int, duration_s: float):
     """The run streamed to a spawned Rerun viewer while it flies (`run --rerun`): its first replica."""
     from ..viewers.rerun_live import RerunLive
 
     return RerunLive(task.path.stem, pilot, seed, scores=task.scores, controls=task.controls,
                      disturbance=tuple(s.name for s in task.signals.disturbance),
-                     poses=getattr(task.make_vehicle(), "poses", ()), hud=task.hud, variant=task.variant)
+                     poses=getattr(task.make_vehicle(), "poses", ()), hud=task.hud, variant=task.variant,
+                     window_s=(task.run_in_s, duration_s))
 
 
 def main(args: argparse.Namespace) -> int:
@@ -43,7 +44,7 @@ def main(args: argparse.Namespace) -> int:
         if plan.bytes >= ANNOUNCE_LOG_BYTES:
             print(f"simpilot: the log will take up to {size_text(plan.bytes)}; to write less: {LESS_LOG}",
                   file=sys.stderr)
-    viewers = (live_view(task, args.pilot, args.seed),) if args.rerun else ()
+    viewers = (live_view(task, args.pilot, args.seed, duration),) if args.rerun else ()
     try:
         with progress.bar(duration, "real time" if args.realtime else "run") as line:
             out = run(task, pilot, n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,

@@ -1,19 +1,23 @@
 """The layout of a run in the Rerun viewer, the same for a replay and a live run: one row per shown
 replica (its errors, controls and disturbance as time series, and its HUD), beside the 3-D pursuit when
-the run has poses."""
+the run has poses: a camera that follows the first shown replica's pursuer, and each aircraft's trail over
+the last `TRAIL_S`. The time panel selects the scoring window."""
 
 from __future__ import annotations
 
 from typing import Sequence
 
 import rerun.blueprint as rrb
+from rerun.encodings import AbsoluteTimeRange
 
-from .scene import PURSUIT_PATH, Panels, series_path
+from .scene import PURSUIT_PATH, TIMELINE, Panels, frame_path, series_path
 
 #: the HUD view's half-width in reticle radii: the reticle moved by the disturbance, and the target about it
 HUD_VIEW_RADII = 2.5
 #: the rows a view shows unless replicas are chosen, and the most a live view streams
 SHOWN_ROWS = 4
+#: how much of each aircraft's path the 3-D view shows behind it, s
+TRAIL_S = 20.0
 
 
 def _row(panels: Panels, replica: int) -> rrb.Horizontal:
@@ -27,10 +31,20 @@ def _row(panels: Panels, replica: int) -> rrb.Horizontal:
     return rrb.Horizontal(*views)
 
 
-def blueprint(panels: Panels, replicas: Sequence[int]) -> rrb.Blueprint:
-    """Rows for `replicas` (the run's numbers), and the 3-D pursuit of `panels.frames` when there are any."""
+def blueprint(panels: Panels, replicas: Sequence[int], window_s: tuple[float, float] | None = None) -> rrb.Blueprint:
+    """Rows for `replicas` (the run's numbers), and the 3-D pursuit of `panels.frames` when there are any; the
+    scoring window `window_s` (from the run-in to the end, s) selected in the time panel."""
     rows = rrb.Vertical(*(_row(panels, r) for r in replicas))
+    scored = window_s is not None and window_s[1] > window_s[0]  # a run shorter than its run-in has no window
+    time_panel = rrb.TimePanel(timeline=TIMELINE, time_selection=AbsoluteTimeRange(
+        min=int(round(window_s[0] * 1e9)), max=int(round(window_s[1] * 1e9))) if scored else None)
     if not panels.frames:
-        return rrb.Blueprint(rows)
-    pursuit = rrb.Spatial3DView(origin=f"/{PURSUIT_PATH}", name="pursuit (ft)")
-    return rrb.Blueprint(rrb.Horizontal(rows, pursuit, column_shares=[3, 2]))
+        return rrb.Blueprint(rows, time_panel)
+    chased = next((f for f in panels.frames if f.startswith(f"replica_{replicas[0]}/") and not f.endswith("/target")),
+                  panels.frames[0])
+    trail = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
+                                 end=rrb.TimeRangeBoundary.cursor_relative())
+    pursuit = rrb.Spatial3DView(origin=f"/{PURSUIT_PATH}", name=f"pursuit (ft): following {chased}",
+                                eye_controls=rrb.EyeControls3D(tracking_entity=f"/{frame_path(chased)}"),
+                                time_ranges=trail)
+    return rrb.Blueprint(rrb.Horizontal(rows, pursuit, column_shares=[3, 2]), time_panel)

@@ -33,7 +33,7 @@ class RerunLive:
 
     def __init__(self, task: str, pilot: str, seed: int, *, scores: Sequence[str], controls: Sequence[str],
                  disturbance: Sequence[str], poses: Sequence[Pose] = (), hud: HudSpec | None = None,
-                 variant: str | None = None,
+                 variant: str | None = None, window_s: tuple[float, float] | None = None,
                  replicas: int = 1, every_ticks: int = 10, url: str | None = None, save: Path | None = None):
         if not 1 <= replicas <= SHOWN_ROWS:
             raise SimulationError(f"a live view streams 1 to {SHOWN_ROWS} replicas, not {replicas}")
@@ -42,6 +42,7 @@ class RerunLive:
         if url is not None and save is not None:
             raise SimulationError("a live view goes to a viewer (url) or a file (save), not both")
         self.name = recording_name(task, pilot, seed, variant)
+        self.window_s = window_s  # the scoring window, selected in the time panel
         self.panels = Panels.of(scores, controls, disturbance, hud=hud)
         self.poses, self.replicas, self.every_ticks = tuple(poses), replicas, every_ticks
         self.url, self.save = url, save
@@ -64,7 +65,7 @@ class RerunLive:
         self._n = 0
         panels = replace(self.panels, frames=tuple(f"replica_{r}/{p.frame}" for r in range(self._rows)
                                                    for p in self.poses))
-        layout = blueprint(panels, range(self._rows))
+        layout = blueprint(panels, range(self._rows), self.window_s)
         rec = new_recording(self.name)
         try:
             if self.save is not None:

@@ -80,7 +80,9 @@ class Replay:
         self.stream = stream_log(self.log, replicas)
         self.panels = log_panels(self.stream)
         ids = self.stream.replicas.tolist()
-        self.blueprint = blueprint(self.panels, ids if replicas is not None else ids[:SHOWN_ROWS])
+        meta = self.stream.metadata
+        window = (float(meta["run_in_s"]), float(meta["duration_s"])) if {"run_in_s", "duration_s"} <= set(meta) else None
+        self.blueprint = blueprint(self.panels, ids if replicas is not None else ids[:SHOWN_ROWS], window)
         self.recording = new_recording(log_name(self.stream))
 
     def _send(self, viewer: str) -> None:

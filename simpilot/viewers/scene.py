@@ -11,7 +11,8 @@ Entities (R the run's replica number, on the timeline ``sim_time``):
   the target symbol (Points2D) at the line of sight, and the reticle (its static circle, ticks and pipper)
   moved by a translation over time to the disturbance's elevation;
 * ``pursuit/replica_R/FRAME`` (the log's pose frames): Transform3D over time (ft, x north, y west, z up)
-  of a static aircraft drawn in its body axes (x forward, y left, z up).
+  of a static aircraft drawn in its body axes (x forward, y left, z up); ``pursuit/trails/replica_R/FRAME``
+  its position at every tick (Points3D), which the 3-D view shows over the last seconds as a trail.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from ..errors import SimpilotError
 APPLICATION_ID = "simpilot"
 TIMELINE = "sim_time"
 PURSUIT_PATH = "pursuit"
+TRAILS_PATH = f"{PURSUIT_PATH}/trails"
 #: how long a viewer may take to take the first data before it is reported unreachable
 VIEWER_TIMEOUT_S = 10.0
 
@@ -94,6 +96,10 @@ def reticle_path(replica: int) -> str:
 
 def frame_path(frame: str) -> str:
     return f"{PURSUIT_PATH}/{frame}"
+
+
+def trail_path(frame: str) -> str:
+    return f"{TRAILS_PATH}/{frame}"
 
 
 def time_column(time_s: np.ndarray) -> rr.TimeColumn:
@@ -178,6 +184,7 @@ class Scene:
                                                       colors=color), static=True)
                 rec.log(f"{frame_path(frame)}/nose", rr.Arrows3D(origins=[[20.0, 0.0, 0.0]], vectors=[[40.0, 0.0, 0.0]],
                                                                  colors=color), static=True)
+                rec.log(trail_path(frame), rr.Points3D.from_fields(radii=2.0, colors=color), static=True)
 
     def send(self, time_s: np.ndarray, replicas: Sequence[int], signals: Mapping[str, np.ndarray],
              poses: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
@@ -200,3 +207,5 @@ class Scene:
         for frame, (t_s, translation, quaternion) in poses.items():
             rec.send_columns(frame_path(frame), indexes=[time_column(t_s)],
                              columns=rr.Transform3D.columns(translation=translation, quaternion=quaternion))
+            rec.send_columns(trail_path(frame), indexes=[time_column(t_s)],
+                             columns=rr.Points3D.columns(positions=translation))
