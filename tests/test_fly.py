@@ -45,10 +45,16 @@ def test_the_ocm_through_the_virtual_stick_flies_as_the_ocm_itself(f14, tmp_path
     assert display["display_file"].endswith("screen.toml") and display["window_px"] == [1000, 760]
     assert display["px_per_mil"] == pytest.approx(600 * np.tan(1e-3) * 1920 / 531)
     from simpilot.viewers.rerun_replay import Replay
-    from tests.test_replay import recording_name
+    from tests.test_replay import entities, recording_name, values, views
 
     rrd = Replay(flight.outcome.log_path).save(tmp_path / "person.rrd")
     assert recording_name(rrd) == "f14_tracking / person / seed 4 / virtual"
+    replayed = entities(rrd)["/run/stick"]  # the raw stick, as the log's series holds it
+    raw = person.series[STICK_TOPIC]
+    fields = [n for n in raw if n != "time_s"]
+    np.testing.assert_allclose(values(replayed, "Scalars:scalars", len(fields)), np.stack([raw[n] for n in fields], 1),
+                               rtol=1e-6)
+    assert ("TimeSeries", "the run's stick", "/run/stick") in views(rrd)
     assert model.metadata["operator"] == "model"
     for name in ("delta_ep_in", "delta_ap_in", "mu_error_deg", "lambda_deg"):
         np.testing.assert_allclose(person[name], model[name], rtol=1e-9, atol=1e-12)

@@ -138,7 +138,8 @@ def test_replay_writes_every_replica_with_the_blueprint_of_the_first_four(f14_lo
     tick_ns = np.round(log.time_s * 1e9).astype(np.int64)
     got = entities(rrd)
     assert set(got) == {f"/replica_{r}/{p}" for r in range(N_REPLICAS) for p in ("errors", "controls", "disturbance",
-                                                                                 "hud/target", "hud/reticle")}
+                                                                                 "hud/target", "hud/reticle",
+                                                                                 "hud/horizon")}
     assert sum(t.num_rows for p, t in got.items() if p.endswith("/errors")) == N_TICKS * N_REPLICAS
     for r in range(N_REPLICAS):
         for panel, names in (("errors", ERRORS), ("controls", CONTROLS), ("disturbance", DISTURBANCE)):
@@ -153,6 +154,14 @@ def test_replay_writes_every_replica_with_the_blueprint_of_the_first_four(f14_lo
         reticle = values(got[f"/replica_{r}/hud/reticle"], "Transform3D:translation", 3)
         np.testing.assert_allclose(reticle[:, 1], -log["pipper_deg"][r] * MIL_PER_DEG, rtol=1e-6, atol=1e-6)
         assert np.all(reticle[:, [0, 2]] == 0)
+        # the horizon as the person's HUD draws it: through the point pitch below the boresight, tilted by bank
+        # (the F-14's perturbations plus its -70.53 deg trim), y down
+        strips = values(got[f"/replica_{r}/hud/horizon"], "LineStrips2D:strips", 4).reshape(-1, 2, 2)
+        bank = np.radians(log["phi_deg"][r] - 70.53)
+        mid, direction = strips.mean(axis=1), strips[:, 1] - strips[:, 0]
+        np.testing.assert_allclose(np.arctan2(-direction[:, 1], direction[:, 0]), bank, atol=1e-5)
+        down = np.stack([np.sin(bank), np.cos(bank)], axis=1)
+        np.testing.assert_allclose(np.sum(mid * down, axis=1), log["theta_deg"][r] * MIL_PER_DEG, rtol=1e-5, atol=1e-3)
     statics = static(rrd)
     assert {"LineStrips2D:strips"} <= statics["/replica_0/hud/reticle"]
     assert "SeriesLines:names" in statics["/replica_0/errors"] and "/pursuit" not in statics
@@ -314,7 +323,7 @@ def test_the_live_sink_streams_what_a_replay_of_the_log_shows(a4, tmp_path):
     replayed = tmp_path / "a4-first-two.rrd"
     save(path, replayed, slice(0, 2))
     live, logged = entities(live_rrd), entities(replayed)
-    assert set(live) == set(logged) and len(live) == 2 * 5 + 2 * 2 * 2  # panels, HUD, two frames and their trails
+    assert set(live) == set(logged) and len(live) == 2 * 6 + 2 * 2 * 2  # panels, HUD with horizon, frames, trails
     for entity, table in logged.items():
         assert live[entity].num_rows == table.num_rows == 100, entity
         for column in table.schema.names:
@@ -354,3 +363,14 @@ def test_the_time_panel_selects_the_scoring_window(tmp_path):
     assert main_cli(["run", str(SMALL), "--duration", "6", "--log", str(log)]) == 0
     rrd = Replay(log).save(tmp_path / "lab.rrd")
     assert blueprint_values(rrd, "TimePanelBlueprint:time_selection") == [{"min": 5_000_000_000, "max": 6_000_000_000}]
+
+
+def test_the_predictor_symbol_replays_where_the_predictive_display_put_it(tmp_path):
+    log = tmp_path / "predictor.mcap"
+    from simpilot.cli import main as main_cli
+
+    assert main_cli(["run", str(SMALL), "--variant", "predictor", "--duration", "1", "--log", str(log)]) == 0
+    rrd = Replay(log).save(tmp_path / "predictor.rrd")
+    shown = values(entities(rrd)["/replica_0/hud/predictor"], "Points2D:positions", 2)
+    np.testing.assert_allclose(shown[:, 1], -read_log(log)["error_predicted_deg"][0] * MIL_PER_DEG, rtol=1e-5, atol=1e-5)
+    assert np.all(shown[:, 0] == 0)

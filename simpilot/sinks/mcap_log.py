@@ -452,14 +452,31 @@ def _cause(exc: Exception) -> str:
 
 class LogStream:
     """A finalised log opened by `stream_log`, no message read yet: its final metadata, the signals in
-    log order, the run's number of each selected replica, the ticks logged and the selected replicas'
-    pose frames ("replica_R/FRAME"); `blocks` reads it block by block."""
+    log order, the run's number of each selected replica, the ticks logged, the selected replicas' pose
+    frames ("replica_R/FRAME") and the run's series topics (`Series`: the timing, a person's stick); `blocks`
+    reads it block by block, `series` one series."""
 
     def __init__(self, path: Path, metadata: dict[str, str], names: tuple[str, ...], replicas: np.ndarray,
-                 n_ticks: int, frames: tuple[str, ...], schema: Schema, count: int, rows: slice | np.ndarray):
+                 n_ticks: int, frames: tuple[str, ...], schema: Schema, count: int, rows: slice | np.ndarray,
+                 series_topics: tuple[str, ...] = ()):
         self.path, self.metadata, self.names, self.replicas = path, metadata, names, replicas
-        self.n_ticks, self.frames = n_ticks, frames
+        self.n_ticks, self.frames, self.series_topics = n_ticks, frames, series_topics
         self._schema, self._count, self._rows = schema, count, rows
+
+    def series(self, topic: str) -> dict[str, np.ndarray]:
+        """One series of the run (one row a tick, a run's one replica: small beside the signals), read alone."""
+        if topic not in self.series_topics:
+            raise SimpilotError(f"{self.path}: the log has no series {topic!r}")
+        found = None
+        with open(self.path, "rb") as fh:
+            try:
+                for schema, channel, message in make_reader(fh, validate_crcs=True).iter_messages(topics=[topic]):
+                    if found is None:
+                        found = (schema, int(channel.metadata.get("values_per_field", "1")), [])
+                    found[2].append(message.data)
+            except Exception as exc:  # a damaged chunk
+                raise LogReadError(f"{self.path}: damaged in its series {topic} ({_cause(exc)})") from None
+        return _decode(*found)
 
     def blocks(self, names: tuple[str, ...] | None = None, block_ticks: int | None = None) -> Iterator[LogBlock]:
         """Blocks of `block_ticks` ticks (default: about STREAM_BLOCK_BYTES of values) of the signals
@@ -571,8 +588,9 @@ def stream_log(path: str | Path, replicas: slice | None = None) -> LogStream:
                    for f in c.metadata.get("child_frames", "").split()
                    if int(f.split("/")[0].removeprefix("replica_")) in selected)
     n_ticks = summary.statistics.channel_message_counts.get(channel.id, 0) if summary.statistics else 0
+    series = tuple(sorted({c.topic for c in summary.channels.values() if c.topic not in (SIGNALS_TOPIC, POSES_TOPIC)}))
     return LogStream(path, metadata[-1], names, logged[rows], n_ticks, frames, schema, count,
-                     slice(None) if rows.size == logged.size else rows)
+                     slice(None) if rows.size == logged.size else rows, series)
 
 
 def recover(partial: str | Path) -> tuple[Path, RunLog]:

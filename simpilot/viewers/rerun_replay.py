@@ -18,6 +18,7 @@ import tempfile
 import time
 import tomllib
 import uuid
+from dataclasses import replace
 from pathlib import Path
 from urllib.parse import quote
 
@@ -57,11 +58,14 @@ def log_panels(log: LogStream) -> Panels:
         disturbance = [o["name"] for o in outputs]
     except (KeyError, TypeError, ValueError) as exc:  # TOMLDecodeError and JSONDecodeError are ValueErrors
         raise SimpilotError(f"{log.path}: its metadata does not describe a simpilot task ({type(exc).__name__}: {exc})") from None
-    try:  # the HUD as the task drew it for a person
-        hud = read_hud(Section(task.get("hud", {}), f"{log.path}: the logged task's [hud]", Path(".")))
+    variant = task.get("variants", {}).get(meta.get("task_variant") or "", {}).get("set", {})
+    table = dict(task.get("hud", {})) | {k.removeprefix("hud."): v for k, v in {**variant, **overrides}.items()
+                                          if k.startswith("hud.")}
+    try:  # the HUD as the task drew it for a person (the run's variant and overrides set)
+        hud = read_hud(Section(table, f"{log.path}: the logged task's [hud]", Path(".")))
     except ConfigError as exc:
         raise SimpilotError(str(exc)) from None
-    return Panels.of(scores, controls, disturbance, log.names, log.frames, hud)
+    return replace(Panels.of(scores, controls, disturbance, log.names, log.frames, hud), series=log.series_topics)
 
 
 def log_name(log: LogStream) -> str:
@@ -93,6 +97,9 @@ class Replay:
         scene.send_static(ids)
         for block in self.stream.blocks(self.panels.signals):
             scene.send(block.time_s, ids, block.signals, block.poses)
+            reach(self.recording, viewer, BLOCK_TIMEOUT_S)
+        for topic in self.panels.series:
+            scene.send_series(topic, self.stream.series(topic))
             reach(self.recording, viewer, BLOCK_TIMEOUT_S)
 
     def save(self, rrd: Path, overwrite: bool = False) -> Path:

@@ -9,10 +9,14 @@ Entities (R the run's replica number, on the timeline ``sim_time``):
 * ``replica_R/hud/target`` and ``replica_R/hud/reticle``: the person's head-up display as the task's
   ``[hud]`` table places it (`cockpit.hud_spec`), in mil in the boresight frame (x right, elevation drawn up):
   the target symbol (Points2D) at the line of sight, and the reticle (its static circle, ticks and pipper)
-  moved by a translation over time to the disturbance's elevation;
+  moved by a translation over time to the disturbance's elevation; where the task draws them, the predictor
+  symbol (``hud/predictor``, Points2D) and the horizon (``hud/horizon``, a LineStrips2D through the point
+  `pitch` below the boresight, tilted by `bank`, trims added, as the person's HUD draws it);
 * ``pursuit/replica_R/FRAME`` (the log's pose frames): Transform3D over time (ft, x north, y west, z up)
   of a static aircraft drawn in its body axes (x forward, y left, z up); ``pursuit/trails/replica_R/FRAME``
-  its position at every tick (Points3D), which the 3-D view shows over the last seconds as a trail.
+  its position at every tick (Points3D), which the 3-D view shows over the last seconds as a trail;
+* ``run/stick``, ``run/timing`` (the log's series: a person's raw stick and its device, the real-time
+  lateness and overruns of every tick): Scalars, one value per field.
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ class Panels:
     disturbance: tuple[str, ...]
     frames: tuple[str, ...] = ()  # "replica_R/FRAME"
     hud: HudSpec | None = None    # the task's head-up display, drawn when its signals are there
+    series: tuple[str, ...] = ()  # the log's series topics (`mcap_log.Series`): one panel each
 
     @classmethod
     def of(cls, scores: Sequence[str], controls: Sequence[str], disturbance: Sequence[str],
@@ -65,7 +70,7 @@ class Panels:
         hud = hud if isinstance(hud, HudSpec) else None
         kept_controls = tuple(n for n in controls if n in have)
         errors = tuple(n for n in scores if n in have and n not in kept_controls)
-        drawn = hud if hud is not None and (available is None or set(hud.placement) <= have) else None
+        drawn = hud if hud is not None and (available is None or set(hud.signals) <= have) else None
         return cls(errors, kept_controls, tuple(n for n in disturbance if n in have and n not in errors + kept_controls),
                    tuple(frames), drawn)
 
@@ -77,8 +82,8 @@ class Panels:
 
     @property
     def signals(self) -> tuple[str, ...]:
-        """Every signal drawn: the panels', then the HUD's target azimuth and elevation and reticle elevation."""
-        hud = self.hud.placement if self.hud is not None else ()
+        """Every signal drawn: the panels', then the HUD's (`HudSpec.signals`)."""
+        hud = self.hud.signals if self.hud is not None else ()
         return tuple(dict.fromkeys(self.errors + self.controls + self.disturbance + hud))
 
 
@@ -92,6 +97,15 @@ def target_path(replica: int) -> str:
 
 def reticle_path(replica: int) -> str:
     return f"replica_{replica}/hud/reticle"
+
+
+def hud_path(replica: int, symbol: str) -> str:
+    return f"replica_{replica}/hud/{symbol}"
+
+
+def run_series_path(topic: str) -> str:
+    """``/simpilot/stick`` -> ``run/stick``."""
+    return f"run/{topic.rsplit('/', 1)[-1]}"
 
 
 def frame_path(frame: str) -> str:
@@ -152,7 +166,19 @@ def _reticle_strips(hud: HudSpec) -> list[np.ndarray]:
 #: an aircraft in body axes (ft): fuselage and wing boxes, and an arrow out of the nose
 _BODY_CENTERS, _BODY_HALF_SIZES = [[0.0, 0.0, 0.0], [-3.0, 0.0, 0.0]], [[20.0, 2.5, 2.5], [6.0, 13.5, 0.5]]
 _PURSUER_COLOR, _TARGET_COLOR = (80, 160, 255), (255, 90, 70)
+_PREDICTOR_COLOR, _HORIZON_COLOR = (255, 90, 220), (90, 170, 255)
 _SERIES_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75))
+
+
+def _horizons(hud: HudSpec, signals: Mapping[str, np.ndarray], row: int, n: int) -> np.ndarray:
+    """(n, 2, 2): each tick's horizon, mil, y down: through the point `pitch` below the boresight along the
+    bank-tilted vertical, as `cockpit.hud.Hud` draws it, out to the view's edges."""
+    bank = np.radians((signals[hud.bank][row] if hud.bank else np.zeros(n)) + hud.bank_trim_deg)
+    pitch = ((signals[hud.pitch][row] if hud.pitch else np.zeros(n)) + hud.pitch_trim_deg) * MIL_PER_DEG
+    along = np.stack([np.cos(bank), -np.sin(bank)], axis=1)
+    foot = np.stack([np.sin(bank), np.cos(bank)], axis=1) * pitch[:, None]
+    reach_mil = 4 * hud.reticle_radius_mil
+    return np.stack([foot - reach_mil * along, foot + reach_mil * along], axis=1)
 
 
 class Scene:
@@ -170,12 +196,19 @@ class Scene:
                 rec.log(series_path(r, panel), rr.SeriesLines(names=names, colors=colors), static=True)
         hud = self.panels.hud
         if hud is not None:
-            strips = _reticle_strips(hud)
+            strips = _reticle_strips(hud) if not hud.compensatory else [  # a compensatory display's fixed reference
+                np.array([[-hud.reticle_radius_mil, 0.0], [hud.reticle_radius_mil, 0.0]])]
             for r in replicas:
                 rec.log(reticle_path(r), rr.LineStrips2D(strips, radii=0.3, colors=(0, 220, 0)), static=True)
                 rec.log(f"{reticle_path(r)}/pipper", rr.Points2D([[0.0, 0.0]], radii=1.0, colors=(0, 220, 0)),
                         static=True)
                 rec.log(target_path(r), rr.Points2D.from_fields(radii=3.0, colors=_TARGET_COLOR), static=True)
+                if hud.predictor_elevation:
+                    rec.log(hud_path(r, "predictor"), rr.Points2D.from_fields(radii=2.5, colors=_PREDICTOR_COLOR),
+                            static=True)
+                if hud.attitude:
+                    rec.log(hud_path(r, "horizon"), rr.LineStrips2D.from_fields(radii=0.4, colors=_HORIZON_COLOR),
+                            static=True)
         if self.panels.frames:
             rec.log(PURSUIT_PATH, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             for frame in self.panels.frames:
@@ -185,6 +218,16 @@ class Scene:
                 rec.log(f"{frame_path(frame)}/nose", rr.Arrows3D(origins=[[20.0, 0.0, 0.0]], vectors=[[40.0, 0.0, 0.0]],
                                                                  colors=color), static=True)
                 rec.log(trail_path(frame), rr.Points3D.from_fields(radii=2.0, colors=color), static=True)
+
+    def send_series(self, topic: str, columns: Mapping[str, np.ndarray]) -> None:
+        """A series of the log (`LogStream.series`: time_s and its fields) as one panel's Scalars."""
+        names = [n for n in columns if n != "time_s"]
+        path = run_series_path(topic)
+        self.recording.log(path, rr.SeriesLines(names=names, colors=[_SERIES_COLORS[i % len(_SERIES_COLORS)]
+                                                                    for i in range(len(names))]), static=True)
+        values = np.stack([columns[n] for n in names], axis=1)
+        self.recording.send_columns(path, indexes=[time_column(columns["time_s"])], columns=rr.Scalars.columns(
+            scalars=values.ravel()).partition(np.full(len(values), len(names))))
 
     def send(self, time_s: np.ndarray, replicas: Sequence[int], signals: Mapping[str, np.ndarray],
              poses: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
@@ -204,6 +247,13 @@ class Scene:
                                  columns=rr.Points2D.columns(positions=np.stack([azimuth, -elevation], axis=1)))
                 rec.send_columns(reticle_path(r), indexes=times, columns=rr.Transform3D.columns(
                     translation=np.stack([np.zeros_like(reticle), -reticle, np.zeros_like(reticle)], axis=1)))
+                if hud.predictor_elevation:
+                    az = signals[hud.predictor_azimuth][row] if hud.predictor_azimuth else np.zeros(len(time_s))
+                    rec.send_columns(hud_path(r, "predictor"), indexes=times, columns=rr.Points2D.columns(
+                        positions=np.stack([az, -signals[hud.predictor_elevation][row]], axis=1) * MIL_PER_DEG))
+                if hud.attitude:
+                    rec.send_columns(hud_path(r, "horizon"), indexes=times, columns=rr.LineStrips2D.columns(
+                        strips=_horizons(hud, signals, row, len(time_s))).partition(np.ones(len(time_s), dtype=int)))
         for frame, (t_s, translation, quaternion) in poses.items():
             rec.send_columns(frame_path(frame), indexes=[time_column(t_s)],
                              columns=rr.Transform3D.columns(translation=translation, quaternion=quaternion))
