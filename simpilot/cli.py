@@ -159,7 +159,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="log replicas A .. B-1 only (default all)")
     r.add_argument("--no-log", action="store_true", help="write no log")
 
-    r.add_argument("--rerun", action="store_true", help="stream the run live to a Rerun viewer while it flies")
+    r.add_argument("--rerun", nargs="?", const="spawn", default=None, metavar="OUT.rrd | URL",
+                   help="stream the run live to Rerun while it flies: a spawned viewer (alone), a file (OUT.rrd), or "
+                        "a running viewer or server (rerun+http://HOST:PORT/proxy)")
 
     f = sub.add_parser("fly", help="a person flies a task in a window, by the head-up display, with the stick")
     f.add_argument("task", type=file_path, help="task TOML file with a [hud] table (or a shipped task's name)")

@@ -374,3 +374,13 @@ def test_the_predictor_symbol_replays_where_the_predictive_display_put_it(tmp_pa
     shown = values(entities(rrd)["/replica_0/hud/predictor"], "Points2D:positions", 2)
     np.testing.assert_allclose(shown[:, 1], -read_log(log)["error_predicted_deg"][0] * MIL_PER_DEG, rtol=1e-5, atol=1e-5)
     assert np.all(shown[:, 0] == 0)
+
+
+def test_run_rerun_saves_the_live_view_to_a_file_or_refuses_a_bad_target(tmp_path, capsys):
+    from simpilot.cli import main as main_cli
+
+    rrd = tmp_path / "live.rrd"
+    assert main_cli(["run", str(SMALL), "--rerun", str(rrd), "--duration", "1", "--no-log"]) == 0
+    assert set(entities(rrd)) >= {"/replica_0/errors", "/replica_0/controls"}
+    assert main_cli(["run", str(SMALL), "--rerun", "somewhere", "--duration", "1", "--no-log"]) == 2
+    assert "--rerun somewhere: a file OUT.rrd or an address" in capsys.readouterr().err

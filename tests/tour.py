@@ -44,7 +44,7 @@ NEEDS_DISPLAY = (
     (re.compile(r"^(?!SDL_VIDEODRIVER=dummy).*simpilot fly .*--input virtual"), "a window (no dummy video driver)"),
     (re.compile(r"^(?!SDL_VIDEODRIVER=dummy).*simpilot study run "), "a window and a person at the stick"),
     (re.compile(r"simpilot replay (?!.*--save)"), "a spawned Rerun viewer"),
-    (re.compile(r"--rerun\b"), "a spawned Rerun viewer"),
+    (re.compile(r"--rerun(?! \S+\.rrd)(?! rerun)"), "a spawned Rerun viewer"),
     (re.compile(r"rerun run\.rrd"), "the Rerun viewer"),
 )
 #: sizes a line may run at without changing what it shows: command pattern -> arguments added

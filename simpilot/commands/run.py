@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .. import progress
 from ..data import resolve
+from ..errors import ConfigError
 from ..prediction import far_from_prediction
 from ..resources import ANNOUNCE_LOG_BYTES, LESS_LOG, size_text
 from ..runner import LogRequest, log_plan, run
@@ -20,14 +21,19 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
 
-def live_view(task: Task, pilot: str, seed: int, duration_s: float):
-    """The run streamed to a spawned Rerun viewer while it flies (`run --rerun`): its first replica."""
+def live_view(task: Task, pilot: str, seed: int, duration_s: float, where: str = "spawn"):
+    """The run streamed to Rerun while it flies (`run --rerun [WHERE]`): its first replica, to a spawned viewer
+    ("spawn"), a file (``*.rrd``) or a viewer or server's address (``rerun+http://...``)."""
     from ..viewers.rerun_live import RerunLive
 
+    if where != "spawn" and not where.endswith(".rrd") and not where.startswith(("rerun://", "rerun+http://",
+                                                                                   "rerun+https://")):
+        raise ConfigError(f"--rerun {where}: a file OUT.rrd or an address rerun+http://HOST:PORT/proxy")
     return RerunLive(task.path.stem, pilot, seed, scores=task.scores, controls=task.controls,
                      disturbance=tuple(s.name for s in task.signals.disturbance),
                      poses=getattr(task.make_vehicle(), "poses", ()), hud=task.hud, variant=task.variant,
-                     window_s=(task.run_in_s, duration_s))
+                     window_s=(task.run_in_s, duration_s), save=Path(where) if where.endswith(".rrd") else None,
+                     url=where if where.startswith("rerun") else None)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -44,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
         if plan.bytes >= ANNOUNCE_LOG_BYTES:
             print(f"simpilot: the log will take up to {size_text(plan.bytes)}; to write less: {LESS_LOG}",
                   file=sys.stderr)
-    viewers = (live_view(task, args.pilot, args.seed, duration),) if args.rerun else ()
+    viewers = (live_view(task, args.pilot, args.seed, duration, args.rerun),) if args.rerun else ()
     try:
         with progress.bar(duration, "real time" if args.realtime else "run") as line:
             out = run(task, pilot, n_replicas=args.replicas, seed=args.seed, duration_s=args.duration,
