@@ -80,25 +80,18 @@ def _same_text(path: Path, text: str) -> bool:
 
 
 @contextlib.contextmanager
-def logged_task(log: RunLog, log_path: Path) -> Iterator[Task]:
-    """The task a log was flown on, from its metadata: the logged task, vehicle and disturbance-filter texts
+def rebuilt_task(meta: dict[str, str], log_path: Path, disturbance: str | None = None) -> Iterator[Task]:
+    """The task a log was flown on, from its metadata `meta`: the logged task, vehicle and disturbance-filter texts
     are authoritative. A logged path is used where it still holds the logged text; otherwise the text is
-    written to a temporary folder (alive while the context is). The logged variant and overrides are applied.
-    The task's other file, a structural pilot's table, is looked for beside the logged task file. Refused with
-    one message: a log without the metadata, a run not flown with the sum of sines, or decimated, or a task
-    that no longer builds."""
-    meta = log.metadata
+    written to a temporary folder (alive while the context is). The logged variant and overrides are applied, and
+    `disturbance` when given (else the logged one). The task's other file, a structural pilot's table, is looked
+    for beside the logged task file. Refused with one message: a log without the metadata, or a task that no
+    longer builds."""
     keys = ("task_path", "task_toml", "task_variant", "task_overrides", "vehicle_path", "vehicle_toml",
             "disturbance_filter_path", "disturbance_filter_toml", "disturbance", "dt_s")
     missing = [k for k in keys if k not in meta]
     if missing:
         raise SimpilotError(f"{log_path}: the log's metadata has no {', '.join(missing)}: not a simpilot run log")
-    if meta["disturbance"] != "sum_of_sines":
-        raise ConfigError(f"{log_path}: the run was flown with the {meta['disturbance']} disturbance; the describing "
-                          "function at the forcing frequencies needs the sum of sines (run --disturbance sum_of_sines)")
-    if meta.get("log_every_ticks", "1") != "1":
-        raise ConfigError(f"{log_path}: the log keeps every {meta['log_every_ticks']}th tick; the Fourier analysis "
-                          "needs every tick (run without --log-every)")
     with tempfile.TemporaryDirectory(prefix="simpilot-log-") as tmp:
         def logged(path: Path, text_key: str, folder: str) -> Path:
             """`path` if it holds the logged text, else a copy of the text in the temporary folder."""
@@ -120,12 +113,28 @@ def logged_task(log: RunLog, log_path: Path) -> Iterator[Task]:
         overrides["disturbance.filter"] = str(logged(Path(meta["disturbance_filter_path"]), "disturbance_filter_toml",
                                                      "filter").resolve())
         try:
-            task = load_task(written, "sum_of_sines", meta["task_variant"] or None, overrides)
+            task = load_task(written, disturbance or meta["disturbance"], meta["task_variant"] or None, overrides)
             task.plant  # noqa: B018 (the files are read now, while they exist)
         except SimpilotError as exc:
             raise ConfigError(f"{log_path}: the task cannot be rebuilt from the log: {exc}") from None
         if abs(task.dt_s - float(meta["dt_s"])) > 1e-12:
             raise ConfigError(f"{log_path}: the rebuilt task runs at dt {task.dt_s} s, the log at {meta['dt_s']} s")
+        yield task
+
+
+@contextlib.contextmanager
+def logged_task(log: RunLog, log_path: Path) -> Iterator[Task]:
+    """The task a log was flown on (`rebuilt_task`) for its Fourier analysis, with the sum of sines. Refused with
+    one message besides: a run not flown with the sum of sines, or decimated, or whose sines the rebuilt task's
+    are not."""
+    meta = log.metadata
+    if meta.get("disturbance", "sum_of_sines") != "sum_of_sines":
+        raise ConfigError(f"{log_path}: the run was flown with the {meta['disturbance']} disturbance; the describing "
+                          "function at the forcing frequencies needs the sum of sines (run --disturbance sum_of_sines)")
+    if meta.get("log_every_ticks", "1") != "1":
+        raise ConfigError(f"{log_path}: the log keeps every {meta['log_every_ticks']}th tick; the Fourier analysis "
+                          "needs every tick (run without --log-every)")
+    with rebuilt_task(meta, log_path, "sum_of_sines") as task:
         flown = json.loads(meta.get("disturbance_parameters", "{}")).get("harmonics")
         if flown is not None and list(flown) != task.sines.harmonics.tolist():
             raise ConfigError(f"{log_path}: the rebuilt task's sines (harmonics {task.sines.harmonics.tolist()}) are "

@@ -167,7 +167,8 @@ def test_replay_writes_every_replica_with_the_blueprint_of_the_first_four(f14_lo
     assert "SeriesLines:names" in statics["/replica_0/errors"] and "/pursuit" not in statics
     shown = {(kind, name) for kind, name, _ in views(rrd)}
     assert shown == {(k, f"replica {r}: {p}") for r in range(4) for k, p in (
-        ("TimeSeries", "errors"), ("TimeSeries", "controls"), ("TimeSeries", "disturbance"), ("2D", "HUD (mil)"))}
+        ("TimeSeries", "errors"), ("TimeSeries", "controls"), ("TimeSeries", "disturbance"), ("2D", "HUD (mil)"))} | {
+        ("TextDocument", "scores beside the prediction")}
 
 
 def test_chosen_replicas_are_sent_and_shown(f14_log, tmp_path):
@@ -177,7 +178,7 @@ def test_chosen_replicas_are_sent_and_shown(f14_log, tmp_path):
     assert {p.split("/")[1] for p in got} == {f"replica_{r}" for r in range(1, 6)}
     assert sum(t.num_rows for p, t in got.items() if p.endswith("/controls")) == N_TICKS * 5
     assert {origin for _, _, origin in views(rrd) if origin != "/"} == {
-        f"/replica_{r}/{p}" for r in range(1, 6) for p in ("errors", "controls", "disturbance", "hud")}
+        f"/replica_{r}/{p}" for r in range(1, 6) for p in ("errors", "controls", "disturbance", "hud")} | {"/run/scores"}
     with pytest.raises(SimpilotError, match=r"replicas 6:8 selects none of the logged replicas 0\.\.5"):
         Replay(f14_log, slice(6, 8))
 
@@ -329,7 +330,7 @@ def test_the_live_sink_streams_what_a_replay_of_the_log_shows(a4, tmp_path):
         for column in table.schema.names:
             if column != "rerun.controls.RowId":
                 assert live[entity][column].to_pylist() == table[column].to_pylist(), (entity, column)
-    assert views(live_rrd) == views(replayed)
+    assert views(live_rrd) == views(replayed) - {("TextDocument", "scores beside the prediction", "/run/scores")}
     assert recording_name(live_rrd) == "a4_windup_turn / none / seed 0 / model"
 
 
@@ -355,14 +356,24 @@ def test_without_a_display_the_viewer_is_one_error_and_no_log_is_left(tmp_path, 
     assert list(tmp_path.iterdir()) == []
 
 
-def test_the_time_panel_selects_the_scoring_window(tmp_path):
-    """A run past its run-in: the replay's time panel selects the scoring window, from the run-in to the end."""
+def test_the_time_panel_selects_the_scoring_window_and_a_text_sets_the_scores_beside_the_prediction(tmp_path, capsys):
+    """A run past its run-in: the replay's time panel selects the scoring window, from the run-in to the end, and its
+    text panel gives the run's RMS scores over that window (those `run` printed) beside its pilot's prediction."""
     from simpilot.cli import main as main_cli
 
     log = tmp_path / "lab.mcap"
-    assert main_cli(["run", str(SMALL), "--duration", "6", "--log", str(log)]) == 0
+    assert main_cli(["run", str(SMALL), "--duration", "6", "--replicas", "3", "--log", str(log)]) == 0
+    printed = {line.split()[0]: line.split()[1] for line in capsys.readouterr().out.splitlines()
+               if line.startswith("  ") and "[" in line}
     rrd = Replay(log).save(tmp_path / "lab.rrd")
     assert blueprint_values(rrd, "TimePanelBlueprint:time_selection") == [{"min": 5_000_000_000, "max": 6_000_000_000}]
+    (chunk,) = [c for c in RrdReader(rrd).stream().filter(is_static=True).to_chunks() if c.entity_path == "/run/scores"]
+    text = chunk.to_record_batch()["TextDocument:text"].to_pylist()[0][0]
+    task = load_task(SMALL)
+    predicted = task.make_pilot("crossover").predict(task.plant)
+    for name in ("error_deg", "u"):
+        row = next(line for line in text.splitlines() if line.startswith(f"| {name} |"))
+        assert row.split("|")[2].split()[0] == f"{float(printed[name]):.4g}" and f"{predicted.rms(name):.4g}" in row
 
 
 def test_the_predictor_symbol_replays_where_the_predictive_display_put_it(tmp_path):

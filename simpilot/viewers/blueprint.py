@@ -10,7 +10,7 @@ from typing import Sequence
 import rerun.blueprint as rrb
 from rerun.encodings import AbsoluteTimeRange
 
-from .scene import PURSUIT_PATH, TIMELINE, Panels, frame_path, run_series_path, series_path
+from .scene import PURSUIT_PATH, SCORES_PATH, TIMELINE, Panels, frame_path, run_series_path, series_path
 
 #: the HUD view's half-width in reticle radii: the reticle moved by the disturbance, and the target about it
 HUD_VIEW_RADII = 2.5
@@ -34,9 +34,11 @@ def _row(panels: Panels, replica: int) -> rrb.Horizontal:
 def blueprint(panels: Panels, replicas: Sequence[int], window_s: tuple[float, float] | None = None) -> rrb.Blueprint:
     """Rows for `replicas` (the run's numbers), and the 3-D pursuit of `panels.frames` when there are any; the
     scoring window `window_s` (from the run-in to the end, s) selected in the time panel."""
-    rows = rrb.Vertical(*(_row(panels, r) for r in replicas), *([rrb.Horizontal(*(
-        rrb.TimeSeriesView(origin=f"/{run_series_path(t)}", name=f"the run's {run_series_path(t).split('/')[-1]}")
-        for t in panels.series))] if panels.series else []))
+    bottom = [rrb.TimeSeriesView(origin=f"/{run_series_path(t)}", name=f"the run's {run_series_path(t).split('/')[-1]}")
+              for t in panels.series]
+    if panels.scores:
+        bottom.append(rrb.TextDocumentView(origin=f"/{SCORES_PATH}", name="scores beside the prediction"))
+    rows = rrb.Vertical(*(_row(panels, r) for r in replicas), *([rrb.Horizontal(*bottom)] if bottom else []))
     scored = window_s is not None and window_s[1] > window_s[0]  # a run shorter than its run-in has no window
     time_panel = rrb.TimePanel(timeline=TIMELINE, time_selection=AbsoluteTimeRange(
         min=int(round(window_s[0] * 1e9)), max=int(round(window_s[1] * 1e9))) if scored else None)

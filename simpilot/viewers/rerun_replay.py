@@ -22,12 +22,16 @@ from dataclasses import replace
 from pathlib import Path
 from urllib.parse import quote
 
+import numpy as np
+
 from ..cockpit.hud_spec import read_hud
 from ..config import Section
 from ..errors import ConfigError, SimpilotError
+from ..measurement import rebuilt_task
 from ..sinks.mcap_log import LogStream, stream_log
+from ..statistics import mean_ci
 from .blueprint import SHOWN_ROWS, blueprint
-from .scene import Panels, Scene, new_recording, reach, recording_name, spawn_viewer
+from .scene import SCORES_PATH, Panels, Scene, new_recording, reach, recording_name, spawn_viewer
 
 GRPC_PORT, WEB_PORT = 9876, 9090
 #: where the web server listens unless asked otherwise: this machine only
@@ -65,7 +69,36 @@ def log_panels(log: LogStream) -> Panels:
         hud = read_hud(Section(table, f"{log.path}: the logged task's [hud]", Path(".")))
     except ConfigError as exc:
         raise SimpilotError(str(exc)) from None
-    return replace(Panels.of(scores, controls, disturbance, log.names, log.frames, hud), series=log.series_topics)
+    panels = Panels.of(scores, controls, disturbance, log.names, log.frames, hud)
+    return replace(panels, series=log.series_topics, scores=tuple(s for s in scores if s in panels.signals))
+
+
+def scores_text(log: LogStream, window_s: tuple[float, float], sums: dict[str, np.ndarray], n: int) -> str:
+    """The run's RMS scores over the scoring window (`sums`: each score's sum of squares per replica over its `n`
+    ticks) beside its pilot's prediction for the task rebuilt from the log (a person's run: the OCM's), as
+    markdown."""
+    meta = log.metadata
+    pilot = meta.get("pilot", "?")
+    model = "ocm" if pilot == "person" else pilot
+    try:
+        with rebuilt_task(meta, log.path) as task:
+            designed = task.make_pilot(model) if model != "none" else None
+            prediction = designed.predict(task.plant) if designed is not None else None
+        why = "" if prediction is not None else f"the {model} pilot predicts nothing"
+    except SimpilotError as exc:
+        prediction, why = None, str(exc)
+    lines = [f"**{meta.get('task_path', '?')}**, flown by {pilot} ({meta.get('operator', '?')}), seed "
+             f"{meta.get('seed', '?')}", "",
+             f"| score | RMS over {window_s[0]:.1f}-{window_s[1]:.1f} s, {log.replicas.size} replica(s) [95% CI] | "
+             f"{model} predicted |", "|---|---|---|"]
+    for name, total in sums.items():
+        est = mean_ci(np.sqrt(total / n))
+        ci = "" if est.n < 2 else f" [{est.interval()[0]:.4g}, {est.interval()[1]:.4g}]"
+        predicted = prediction.rms(name) if prediction is not None else None
+        lines.append(f"| {name} | {est.mean:.4g}{ci} | {'' if predicted is None else f'{predicted:.4g}'} |")
+    if why:
+        lines += ["", f"no prediction: {why}"]
+    return "\n".join(lines)
 
 
 def log_name(log: LogStream) -> str:
@@ -86,6 +119,7 @@ class Replay:
         ids = self.stream.replicas.tolist()
         meta = self.stream.metadata
         window = (float(meta["run_in_s"]), float(meta["duration_s"])) if {"run_in_s", "duration_s"} <= set(meta) else None
+        self.window_s = window  # the scoring window
         self.blueprint = blueprint(self.panels, ids if replicas is not None else ids[:SHOWN_ROWS], window)
         self.recording = new_recording(log_name(self.stream))
 
@@ -95,9 +129,18 @@ class Replay:
         scene = Scene(self.recording, self.panels)
         ids = self.stream.replicas.tolist()
         scene.send_static(ids)
+        sums, n = {name: np.zeros(len(ids)) for name in self.panels.scores}, 0
+        start = self.window_s[0] if self.window_s is not None else np.inf
         for block in self.stream.blocks(self.panels.signals):
             scene.send(block.time_s, ids, block.signals, block.poses)
             reach(self.recording, viewer, BLOCK_TIMEOUT_S)
+            scored = block.time_s >= start - 1e-9  # the score accumulator's ticks: from the run-in on
+            n += int(scored.sum())
+            for name in sums:
+                sums[name] += np.sum(block.signals[name][:, scored] ** 2, axis=1)
+        if self.panels.scores:
+            scene.send_text(SCORES_PATH, scores_text(self.stream, self.window_s, sums, n) if n else
+                            "no scores: the run ended before its scoring window")
         for topic in self.panels.series:
             scene.send_series(topic, self.stream.series(topic))
             reach(self.recording, viewer, BLOCK_TIMEOUT_S)

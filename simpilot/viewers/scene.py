@@ -16,7 +16,8 @@ Entities (R the run's replica number, on the timeline ``sim_time``):
   of a static aircraft drawn in its body axes (x forward, y left, z up); ``pursuit/trails/replica_R/FRAME``
   its position at every tick (Points3D), which the 3-D view shows over the last seconds as a trail;
 * ``run/stick``, ``run/timing`` (the log's series: a person's raw stick and its device, the real-time
-  lateness and overruns of every tick): Scalars, one value per field.
+  lateness and overruns of every tick): Scalars, one value per field; ``run/scores`` (a replay's): the run's
+  RMS scores over the scoring window beside its pilot's prediction (TextDocument, markdown).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ APPLICATION_ID = "simpilot"
 TIMELINE = "sim_time"
 PURSUIT_PATH = "pursuit"
 TRAILS_PATH = f"{PURSUIT_PATH}/trails"
+SCORES_PATH = "run/scores"
 #: how long a viewer may take to take the first data before it is reported unreachable
 VIEWER_TIMEOUT_S = 10.0
 
@@ -59,6 +61,7 @@ class Panels:
     frames: tuple[str, ...] = ()  # "replica_R/FRAME"
     hud: HudSpec | None = None    # the task's head-up display, drawn when its signals are there
     series: tuple[str, ...] = ()  # the log's series topics (`mcap_log.Series`): one panel each
+    scores: tuple[str, ...] = ()  # the scored signals a replay's text panel sets beside the prediction
 
     @classmethod
     def of(cls, scores: Sequence[str], controls: Sequence[str], disturbance: Sequence[str],
@@ -218,6 +221,9 @@ class Scene:
                 rec.log(f"{frame_path(frame)}/nose", rr.Arrows3D(origins=[[20.0, 0.0, 0.0]], vectors=[[40.0, 0.0, 0.0]],
                                                                  colors=color), static=True)
                 rec.log(trail_path(frame), rr.Points3D.from_fields(radii=2.0, colors=color), static=True)
+
+    def send_text(self, path: str, markdown: str) -> None:
+        self.recording.log(path, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
 
     def send_series(self, topic: str, columns: Mapping[str, np.ndarray]) -> None:
         """A series of the log (`LogStream.series`: time_s and its fields) as one panel's Scalars."""
