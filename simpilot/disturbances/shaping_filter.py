@@ -22,6 +22,9 @@ from ..linear.statespace import StateSpace, noise_covariance, stationary_covaria
 if TYPE_CHECKING:
     from .sines import SinesDesign
 
+#: below this condition number of its eigenvectors a filter's A is diagonalised for the band power's logarithm
+DIAGONALISABLE_COND = 1e8
+
 
 @dataclass(frozen=True)
 class ShapingFilter:
@@ -109,12 +112,18 @@ class ShapingFilter:
     def limited_covariance(self, omega_rad_s: float) -> np.ndarray:
         """P(w) = (1/2pi) int_-w^w (j v I - A)^-1 E W E' (j v I - A)^-H dv = L X + X L^H, X the stationary
         covariance and L = (j/2pi) log((A + j w I)(A - j w I)^-1) (the frequency-limited Gramian, Gawronski &
-        Juang 1990, Int. J. Systems Sci. 21(2)); the principal logarithm is the right branch for a stable A."""
+        Juang 1990, Int. J. Systems Sci. 21(2)); the principal logarithm is the right branch for a stable A. For a
+        diagonalisable A = V diag(lambda) V^-1 the logarithm acts on each (lambda + j w) / (lambda - j w); a
+        defective one (a repeated pole) takes scipy's `logm`."""
         X = stationary_covariance(self.A, self.E, self.W)
         if omega_rad_s == 0 or np.isinf(omega_rad_s):
             return np.zeros_like(X) if omega_rad_s == 0 else X
-        jw = 1j * omega_rad_s * np.eye(self.A.shape[0])
-        L = (0.5j / np.pi) * scipy.linalg.logm(np.linalg.solve((self.A - jw).T, (self.A + jw).T).T)
+        lam, V = np.linalg.eig(self.A)
+        if np.linalg.cond(V) < DIAGONALISABLE_COND:
+            L = (V * ((0.5j / np.pi) * np.log((lam + 1j * omega_rad_s) / (lam - 1j * omega_rad_s)))) @ np.linalg.inv(V)
+        else:
+            jw = 1j * omega_rad_s * np.eye(self.A.shape[0])
+            L = (0.5j / np.pi) * scipy.linalg.logm(np.linalg.solve((self.A - jw).T, (self.A + jw).T).T)
         return (L @ X + X @ L.conj().T).real
 
     def band_edge(self, power_fraction: float) -> float:
