@@ -136,16 +136,16 @@ def load_study(path: str | Path) -> Study:
     if unknown:
         raise ConfigError(f"{path}: [study] models: {', '.join(unknown)} (pilot models: "
                           f"{', '.join(k for k in PILOT_KINDS if k != 'none')})")
+    tasks = []
     for condition in conditions:
         try:
-            task = study.task(condition)
+            tasks.append(study.task(condition))
         except ConfigError as exc:
             raise ConfigError(f"{path}: condition {condition.name!r}: {exc}") from None
-        if task.hud is None:
+        if tasks[-1].hud is None:
             raise ConfigError(f"{path}: condition {condition.name!r}: its task has no [hud]: nobody can fly it")
     for subject in subjects:
-        if subject.virtual_pilot is not None and not study.task(conditions[0]).pilots.has(subject.virtual_pilot) \
-                and subject.virtual_pilot != "none":
+        if subject.virtual_pilot not in (None, "none") and not tasks[0].pilots.has(subject.virtual_pilot):
             raise ConfigError(f"{path}: subject {subject.id!r}: the task has no [pilots.{subject.virtual_pilot}]")
     return study
 

@@ -195,11 +195,7 @@ class Hud:
                 self._write(line, (40, y))
                 y += 30
         pygame.display.flip()
-        until = pygame.time.get_ticks() + int(wait_s * 1000)
-        while pygame.time.get_ticks() < until:
-            if any(e.type in (pygame.QUIT, pygame.KEYDOWN, pygame.MOUSEBUTTONDOWN) for e in pygame.event.get()):
-                return
-            pygame.time.wait(30)
+        _hold(wait_s, esc_interrupts=False)
 
     def _wrapped(self, text: str, width_px: int) -> list[str]:
         """`text` in lines no wider than `width_px` (broken at spaces; a word wider than that stands alone)."""
@@ -228,13 +224,19 @@ def message_screen(title: str, screen: Screen, lines: list[str], wait_s: float) 
             label = font.render(line, True, TEXT)
             surface.blit(label, label.get_rect(center=(surface.get_width() / 2, surface.get_height() / 3 + 50 * i)))
         pygame.display.flip()
-        until = pygame.time.get_ticks() + int(wait_s * 1000)
-        while pygame.time.get_ticks() < until:
-            for event in pygame.event.get():
-                if ends_run(event):
-                    raise KeyboardInterrupt
-                if event.type in (pygame.KEYDOWN, pygame.MOUSEBUTTONDOWN):
-                    return
-            pygame.time.wait(30)
+        _hold(wait_s, esc_interrupts=True)
     finally:
         close_window()
+
+
+def _hold(wait_s: float, esc_interrupts: bool) -> None:
+    """Keep what is on screen until a key, a click or the window's close, at most `wait_s`; with `esc_interrupts`
+    Esc or the close is KeyboardInterrupt (as Ctrl-C) instead."""
+    until = pygame.time.get_ticks() + int(wait_s * 1000)
+    while pygame.time.get_ticks() < until:
+        for event in pygame.event.get():
+            if esc_interrupts and ends_run(event):
+                raise KeyboardInterrupt
+            if event.type in (pygame.QUIT, pygame.KEYDOWN, pygame.MOUSEBUTTONDOWN):
+                return
+        pygame.time.wait(30)
