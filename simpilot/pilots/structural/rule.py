@@ -42,7 +42,8 @@ import numpy as np
 from ...analysis import loop_margins
 from ...closed_loop import element_response
 from ...errors import ConfigError, NumericalError
-from ...linear.discrete import DiscreteSystem, feedback, growth_rate
+from ...linear.gain_ranges import GainStability
+from ...linear.discrete import DiscreteSystem, feedback
 from ...linear.statespace import realise, zoh
 from ...plant import DesignPlant
 from .model import ControlledElement, HessCase, StructuralModel, StructuralParameters, frozen_system
@@ -114,19 +115,17 @@ def _unit(params: StructuralParameters, position: int, dt: float, sign: int) -> 
 
 
 def stable_gain_ranges(plant: AxisPlant, unit: DiscreteSystem, dt: float, rule: DesignRule) -> list[tuple[float, float]]:
-    """Ranges of the gain K > 0 on `unit`'s output for which the loop is stable (edges bisected to
-    0.1 %; a range touching the scan's ends extends to 0 or infinity)."""
+    """Ranges of the gain K > 0 on `unit`'s output for which the loop is stable: a log-spaced scan of
+    `rule.gain_grid`, edges bisected to 0.1 % (a range touching the scan's ends extends to 0 or infinity). The
+    stability at each gain is read off the gain's root locus (`linear.gain_ranges.GainStability`)."""
     if np.any(unit.D):
         raise ValueError("stable_gain_ranges needs a strictly proper pilot")
-    # with D_c = 0 the loop matrix is affine in the gain: M(K) = M0 + K (M1 - M0)
+    # with D_c = 0 the loop matrix is affine in the gain: M(K) = M0 + K (M1 - M0), M1 - M0 of rank one
     M0 = feedback(plant.discrete, DiscreteSystem(unit.Phi, unit.G, 0 * unit.C, unit.D)).Phi
     dM = feedback(plant.discrete, unit).Phi - M0
     lo, hi, n = rule.gain_grid
     grid = np.logspace(np.log10(lo), np.log10(hi), n)
-
-    def stable(K: np.ndarray) -> np.ndarray:
-        K = np.atleast_1d(K)
-        return growth_rate(M0 + K[:, None, None] * dM, dt, rule.slowest_mode_rad_s) < 0
+    stable = GainStability(M0, dM, dt, rule.slowest_mode_rad_s, (lo, hi))
 
     def edge(a: float, b: float) -> float:  # stable(a) != stable(b)
         sa = stable(a)[0]
