@@ -146,9 +146,17 @@ def _reachable(M: np.ndarray, inputs: np.ndarray) -> np.ndarray:
 def element_response(plant: DesignPlant, display: str, control: str) -> Callable[[np.ndarray], np.ndarray]:
     """omega -> d display / d control of the vehicle with every other control at trim (the axis's controlled
     element, up to the sign of the error's definition)."""
-    loop = FrequencyLoop(plant, [display], lambda w: np.zeros((len(w), len(plant.controls), 1)))
-    row, col = loop.display_rows([display])[0], plant.controls.index(control)
-    return lambda w: loop.plant_response(np.atleast_1d(np.asarray(w, float)))[0][:, row, col]
+    f = plant.frequency_model
+    row, col = plant.model.output_index([display])[0], plant.controls.index(control)
+    b_u, b_z, c = f.B_u[:, col], f.B_z[:, col], f.C_v[row]
+    I = np.eye(f.A.shape[0])
+
+    def response(w: np.ndarray) -> np.ndarray:  # one column of `FrequencyLoop.plant_response`'s P_yu
+        w = np.atleast_1d(np.asarray(w, float))
+        lag = np.exp(-1j * w * f.delay_s)
+        x = np.linalg.solve(1j * w[:, None, None] * I - f.A, (b_u + b_z * lag[:, None])[:, :, None])[:, :, 0]
+        return x @ c + f.D_u[row, col] + f.D_z[row, col] * lag
+    return response
 
 
 def element_delay_s(plant: DesignPlant, display: str, control: str) -> float:

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from .closed_loop import OMEGA, FrequencyLoop
 from .plant import DesignPlant
@@ -91,6 +90,8 @@ class Decomposition:
 
 def _band_integrals(psd: np.ndarray, edges: Sequence[float]) -> np.ndarray:
     """(1/pi) int of the two-sided spectra psd (n_omega on OMEGA, n) over each band: (n, n_bands)."""
+    from scipy.integrate import cumulative_trapezoid  # not on a run's path: scipy.integrate is slow to import
+
     log_w = np.log(OMEGA)
     cum = cumulative_trapezoid(psd * OMEGA[:, None], log_w, axis=0, initial=0.0) / np.pi
     at = np.array([np.interp(np.log(e), log_w, np.arange(len(OMEGA))) for e in edges])  # fractional indices

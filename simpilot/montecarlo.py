@@ -24,9 +24,9 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from . import progress
+from .resources import one_blas_thread
 from .blocks import Pilot
 from .errors import SimulationError
 from .prediction import Prediction
@@ -148,7 +148,7 @@ def plan(task: Task, pilot_name: str, run_in_s: float | None = None, window_s: f
     if run_in_s is not None and not run_in_s >= 0:
         raise SimulationError(f"the Monte Carlo run-in must be >= 0 s, got {run_in_s:g}")
     # one BLAS thread, as in every batch job: the same design wherever it is made
-    with progress.stage(f"designing the {pilot_name} pilot and its prediction"), threadpool_limits(1, user_api="blas"):
+    with progress.stage(f"designing the {pilot_name} pilot and its prediction"), one_blas_thread():
         pilot = task.make_pilot(pilot_name)
         pred = pilot.predict(task.plant)
     decay = None if pred is None else pred.slowest_decay_per_s

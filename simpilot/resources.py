@@ -164,15 +164,21 @@ def check_memory(loop: Loop, n_replicas: int) -> None:
             f"{size_text(free)} is available; run at most ~{fit} replicas at once (split the batch over several seeds)")
 
 
+_BLAS: list = []  # the process's threadpool controller, made once (`one_blas_thread`)
+
+
 @contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """BLAS held to one thread while the block runs (a design's, a prediction's small products: a second thread only
-    adds contention). scipy's own BLAS is loaded first, so that the limit reaches it."""
-    from importlib import import_module
+    """BLAS held to one thread while the block runs (a design's, a prediction's, a run's small products: a second
+    thread only adds contention). scipy's own BLAS is loaded first, so that the limit reaches it; the libraries
+    are found once per process (threadpoolctl's scan takes 3 ms and 0.1 MB, a transient that would stand out of
+    `bytes_per_replica`'s trials), and limited through that controller after."""
+    if not _BLAS:
+        from importlib import import_module
 
-    from threadpoolctl import threadpool_limits
+        from threadpoolctl import ThreadpoolController
 
-    import_module("scipy.linalg")
-
-    with threadpool_limits(1, user_api="blas"):
+        import_module("scipy.linalg")
+        _BLAS.append(ThreadpoolController())
+    with _BLAS[0].limit(limits=1, user_api="blas"):
         yield

@@ -14,10 +14,10 @@ from tests.conftest import ROOT, SMALL
 #: what `import simpilot.cli` (and so `simpilot --help`) must not load
 PARSER_DENIED = ("numpy", "scipy", "dask", "distributed", "pygame", "rerun", "matplotlib", "jsbsim", "mcap", "tqdm",
                  "pandas")
-#: what a run of a linear task must not load: the structural prediction's and the statistics' scipy modules, the
-#: viewers, the person's window, the cluster
-RUN_DENIED = ("scipy.signal", "scipy.stats", "scipy.interpolate", "dask", "distributed", "pygame", "rerun",
-              "matplotlib")
+#: what a run of a linear task must not load: the structural prediction's, the statistics' and the variance
+#: decomposition's scipy modules, the viewers, the person's window, the cluster
+RUN_DENIED = ("scipy.signal", "scipy.stats", "scipy.interpolate", "scipy.integrate", "dask", "distributed", "pygame",
+              "rerun", "matplotlib")
 
 
 def loaded(code: str, names) -> list[str]:

@@ -79,10 +79,10 @@ import numpy as np
 import scipy.linalg
 from scipy import optimize
 from scipy.special import expit, logit, stdtrit
-from threadpoolctl import threadpool_limits
 
 from ...catalogue import FITTED_PARAMETERS
 from ...closed_loop import DiscreteLoop, discrete_loop
+from ...resources import one_blas_thread
 from ...config import Section
 from ...errors import ConfigError, NumericalError
 from ...linear.discrete import discrete_lyapunov
@@ -480,7 +480,7 @@ def fit(task: Task, measurement: Measurement, fix: tuple[str, ...] = ()) -> tupl
     the fitted OCM's exact window statistics (`OcmRunModel.score_covariance`) put higher is given that one, and
     the fit repeated from the first estimate."""
     t0 = time.perf_counter()
-    with threadpool_limits(1, user_api="blas"):  # its products are small: a second thread only adds contention
+    with one_blas_thread():  # its products are small: a second thread only adds contention
         model = OcmRunModel(task, measurement)
         result = _Fit(model, fix).run(t0)
     return result, model
