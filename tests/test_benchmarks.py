@@ -24,10 +24,10 @@ SMALLEST = {
                       "--repeats", "1", "--f14-campaign", "2", "2", "--jsbsim-campaign", "2", "2"], "embedded"),
     "against.py": (["--repeats", "1", "--replicas", "2", "--duration", "1", "--measurements", "crossover_loop"],
                    "crossover_loop"),
-    "commands.py": (["--repeats", "1", "--only", "help"], "median ratio other/this"),
+    "waits.py": (["--repeats", "1", "--only", "help", "loop_crossover_1"], "ratio > 1: better here"),
 }
 #: the other commit a side-by-side benchmark checks out
-BASELINES = {"against.py": "7b5dc83", "commands.py": "3bed035"}
+BASELINES = {"against.py": "7b5dc83", "waits.py": "3bed035"}
 SCRIPTS = sorted(p.name for p in BENCHMARKS.glob("*.py") if p.name != "common.py")
 
 
@@ -53,7 +53,7 @@ def test_the_benchmark_runs_its_smallest_case(name):
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
     done = subprocess.run([sys.executable, f"benchmarks/{name}", *args], cwd=ROOT, capture_output=True, text=True,
                           timeout=300, env=env)
-    if name in ("against.py", "commands.py") and not has_history(BASELINES[name]):  # a checkout without it says so
+    if name in BASELINES and not has_history(BASELINES[name]):  # a checkout without it says so
         assert done.returncode == 1 and "is not in this clone's history" in done.stderr, done.stderr[-3000:]
         return
     assert done.returncode == 0, done.stderr[-3000:]
