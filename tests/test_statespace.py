@@ -6,7 +6,7 @@ from scipy import signal
 
 from simpilot.errors import ConfigError, NumericalError
 from simpilot.linear.discrete import DiscreteSystem, discrete_lyapunov, feedback, growth_rate
-from simpilot.linear.statespace import noise_covariance, stationary_covariance, zoh
+from simpilot.linear.statespace import noise_covariance, realise, stationary_covariance, zoh
 
 H = 0.01
 
@@ -125,3 +125,21 @@ def test_discrete_lyapunov_close_to_the_unit_circle():
             discrete_lyapunov(M, np.diag([1.0] * M.shape[0]) if M.size == 1 else np.diag([1.0, 0.0]))
     slow = discrete_lyapunov(np.diag([0.5, 1 - 1e-7]), np.diag([1.0, 0.0]))  # a slow mode Q does not reach: stable
     np.testing.assert_allclose(slow, np.diag([1 / 0.75, 0.0]), rtol=1e-12)
+
+
+def test_realise_is_scipys_controller_canonical_form():
+    """`realise` gives scipy.signal.tf2ss's matrices, bit for bit, on proper and strictly proper functions, leading
+    zeros and a pure gain among them (scipy.signal itself stays out of the start-up)."""
+    import warnings
+
+    from scipy.signal import tf2ss
+
+    rng = np.random.default_rng(0)
+    cases = [([1.0], [1, 0]), ([1, 2, 1], [1, 0, 0, 0]), ([3.0], [2.0]), ([0, 0, 1.0], [1, 3, 2]), ([2, 3, 4], [5, 6, 7]),
+             ([4.0], [0, 2, 1])] + [(rng.standard_normal(m), rng.standard_normal(n + 1))
+                                    for n in range(1, 7) for m in range(1, n + 2)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # scipy's warning on the leading zeros it strips
+        for num, den in cases:
+            for x, y in zip(tf2ss(num, den), realise(num, den)):
+                assert x.shape == y.shape and np.array_equal(x, y), (num, den)

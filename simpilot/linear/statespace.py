@@ -92,11 +92,25 @@ class StateSpace:
 
 
 def realise(num, den) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C, D) of num(s) / den(s) in controller canonical form (`scipy.signal.tf2ss`); scipy.signal is
-    imported here, where it is used, to keep it out of the command line's start-up."""
-    from scipy.signal import tf2ss
-
-    return tf2ss(num, den)
+    """(A, B, C, D) of num(s) / den(s) in controller canonical form, as `scipy.signal.tf2ss` gives it (the tests
+    check that), without importing scipy.signal (0.7 s at start-up): with den = s^n + a_1 s^(n-1) + ... + a_n and
+    num = b_0 s^n + ... + b_n (both divided by den's leading coefficient, num padded),
+    A = [[-a_1 ... -a_n], [I_(n-1), 0]], B = e_1, C = [b_1 - b_0 a_1, ..., b_n - b_0 a_n], D = b_0."""
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, float)), "f")
+    num = np.atleast_1d(np.asarray(num, float))
+    if den.size == 0 or num.ndim != 1:
+        raise ValueError("realise takes a SISO transfer function with a nonzero denominator")
+    num, den = num / den[0], den / den[0]
+    nonzero = np.flatnonzero(np.abs(num) > 1e-14)
+    num = num[nonzero[0]:] if nonzero.size else num[-1:]
+    n = den.size - 1
+    if num.size > n + 1:
+        raise ValueError("Improper transfer function. `num` is longer than `den`.")
+    num = np.concatenate([np.zeros(n + 1 - num.size), num])
+    if n == 0:
+        return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), num.reshape(1, 1)
+    A = np.vstack([-den[1:], np.eye(n - 1, n)])
+    return A, np.eye(n, 1), (num[1:] - num[0] * den[1:])[None, :], np.array([[num[0]]])
 
 
 def _indices(known: list[str], names: list[str], what: str) -> list[int]:
