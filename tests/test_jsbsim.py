@@ -15,6 +15,7 @@ from simpilot.vehicles.jsbsim import JsbsimVehicle, load_pursuit_file
 from simpilot.vehicles.jsbsim import earth
 from simpilot.vehicles.jsbsim.geometry import line_of_sight
 from simpilot.vehicles.jsbsim.linearise import compare_fglinearization
+from simpilot.vehicles.jsbsim.vehicle import DEG
 from tests.conftest import ROOT
 
 A4 = ROOT / "aircraft" / "a4_pursuit.toml"
@@ -75,6 +76,59 @@ def test_prescribed_target_flies_the_pursuers_circle(vehicle):
     target.advance(2 * math.pi / abs(target.omega) - dt)
     assert 0.5 < np.linalg.norm(target.ecef()[0] - p0) < 5.0
     target.reset()
+
+
+def test_prescribed_path_in_blocks_is_the_tick_by_tick_path(vehicle):
+    """The path integrated ahead in blocks, its earth transforms on arrays and kept across resets, is the RK4
+    path stepped tick by tick with scalar transforms, over block boundaries and after a change of step."""
+    target = vehicle.target_prescribed
+
+    def scalar(y):
+        lat, lon, chi = y
+        north, east, _ = earth.ned_from_ecef(lat, lon)
+        return earth.ecef_ft(lat, lon, target.h0), target._speed * (math.cos(chi) * north + math.sin(chi) * east)
+
+    for _ in range(2):  # the second on the path kept from the first
+        target.reset()
+        y = target._start
+        for dt in [DT] * 250 + [DT / 2] * 30:
+            target.advance(dt)
+            y = target._integrate(y, dt)
+            for got, want in zip(target.ecef(), scalar(y)):
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+            assert target.euler_rad()[2] == pytest.approx(y[2] + target._crab, rel=1e-12)
+    target.reset()
+
+
+def test_body_from_ecef_is_the_euler_rotation_times_the_local_frame():
+    angles = np.random.default_rng(5).uniform(-math.pi, math.pi, (7, 5))
+    want = [earth.body_from_ned(*a[2:]) @ earth.ned_from_ecef(*a[:2]) for a in angles]
+    np.testing.assert_allclose(earth.body_from_ecef(angles), want, rtol=0, atol=1e-12)
+
+
+def test_the_replicas_geometry_on_arrays_is_the_scalar_geometry(vehicle):
+    """Every replica's LOS outputs, from one rotation of the target's position and velocity per replica, against
+    Appendix A's formed replica by replica with scalar earth transforms."""
+    names = ("mu_deg", "lambda_deg", "mu_rate_deg_s", "lambda_rate_deg_s", "range_ft", "phi_deg", "nz_g")
+    vehicle.observe(names)
+    vehicle.reset(np.random.default_rng(0), 3)
+    u, w = np.array([[0.3, 0.1, 0.0], [-0.2, 0.4, 0.1], [0.0, -0.3, -0.2]]), np.zeros((3, 0))
+    for _ in range(150):
+        vehicle.advance(u, w)
+    y, r = vehicle.outputs(u, w), vehicle._read
+    position, velocity = vehicle.target.ecef()
+    assert np.abs(y[:, :2]).max() > 1.0  # the replicas are off the target
+    for i in range(3):
+        lat, lon, phi, theta, psi = r[i, 3:8]
+        c_be = earth.body_from_ned(phi, theta, psi) @ earth.ned_from_ecef(lat, lon)
+        d = c_be @ (position - r[i, 0:3])
+        d_rate = c_be @ velocity - r[i, 8:11] - np.cross(r[i, 11:14], d)
+        mu, lam = -d[2] / d[0], d[1] / d[0]
+        mu_rate, lam_rate = -(d_rate[2] + mu * d_rate[0]) / d[0], (d_rate[1] - lam * d_rate[0]) / d[0]
+        want = [(mu - vehicle.reticle_rad[0]) * DEG, (lam - vehicle.reticle_rad[1]) * DEG, mu_rate * DEG,
+                lam_rate * DEG, d[0]]
+        np.testing.assert_allclose(y[i, :5], want, rtol=1e-12, atol=1e-12)
+        assert y[i, 5] == phi * DEG and y[i, 6] == r[i, 17]  # read columns are copied, scaled
 
 
 def test_line_of_sight_hand_cases():

@@ -18,14 +18,19 @@ from __future__ import annotations
 
 import numpy as np
 
+#: omega x d = (omega[W] d[D])[:3] - (omega[W] d[D])[3:]: component i is omega_(i+1) d_(i+2) - omega_(i+2) d_(i+1)
+_W, _D = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
+#: (-mu, lambda, D, -mu', lambda') -> (mu, lambda, D, mu', lambda')
+_SIGNS = np.array([-1.0, 1.0, 1.0, -1.0, 1.0])
 
-def line_of_sight(d_body: np.ndarray, v_relative_body: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, ...]:
+
+def line_of_sight(d_body: np.ndarray, v_relative_body: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """(mu, lambda, D, mu', lambda') in rad, ft, rad/s from the target's position d (ft) and velocity relative
-    to the pursuer V_T - V (ft/s) in body axes and the body rates (rad/s); arrays (..., 3) -> (...)."""
-    x, y, z = d_body[..., 0], d_body[..., 1], d_body[..., 2]
-    p, q, r = omega[..., 0], omega[..., 1], omega[..., 2]
-    xd = v_relative_body[..., 0] - (q * z - r * y)
-    yd = v_relative_body[..., 1] - (r * x - p * z)
-    zd = v_relative_body[..., 2] - (p * y - q * x)
-    mu, lam = -z / x, y / x
-    return mu, lam, x, -(zd + mu * xd) / x, (yd - lam * xd) / x
+    to the pursuer V_T - V (ft/s) in body axes and the body rates (rad/s); arrays (..., 3) -> (..., 5). Formed
+    as (lambda, -mu) = (Y_T, Z_T) / D and (lambda', -mu') = ((Y_T', Z_T') - (lambda, -mu) X_T') / D."""
+    products = omega.take(_W, axis=-1) * d_body.take(_D, axis=-1)
+    d_rate = v_relative_body - (products[..., :3] - products[..., 3:])
+    x = d_body[..., :1]
+    side = d_body[..., 1:] / x
+    side_rate = (d_rate[..., 1:] - side * d_rate[..., :1]) / x
+    return np.concatenate([side[..., ::-1], x, side_rate[..., ::-1]], axis=-1) * _SIGNS

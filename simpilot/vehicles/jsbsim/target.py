@@ -10,6 +10,8 @@ ellipsoid: ground speed V_h, track chi' = Omega relative to local north, height 
     lat' = V_h cos(chi) / (R_M(lat) + h0),   lon' = V_h sin(chi) / ((R_N(lat) + h0) cos(lat)),
 
 integrated by RK4 at `STEP_S`; the target starts lead / |Omega| along it (straight flight: range / V_h).
+The path depends on the tick alone: it is integrated ahead `BLOCK_S` at a time, state after state, each
+block's earth transforms on arrays, and the path from the start is kept across resets (72 bytes a tick).
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ from .trim import Trim
 
 #: the integration step of the target's path (s): RK4 at 0.01 s on a 5,000 ft circle
 STEP_S = 0.01
+#: the path is integrated ahead in blocks of about this much flight (s)
+BLOCK_S = 1.0
 
 
 class Target(Protocol):
@@ -83,7 +87,8 @@ class PrescribedTarget:
         self._crab = -track_minus_heading_rad(s)  # heading minus track, held
         chi0 = s.psi - self._crab
         self._attitude = (s.phi, s.theta)
-        self._start = self._integrate(np.array([s.latitude_rad, s.longitude_rad, chi0]), lead_s)
+        self._start = self._integrate((s.latitude_rad, s.longitude_rad, chi0), lead_s)
+        self._from_start = False  # the path held is the one from the start
         self.reset()
 
     def _rate(self, lat: float, chi: float) -> tuple[float, float, float]:
@@ -91,9 +96,9 @@ class PrescribedTarget:
         return (self._speed * math.cos(chi) / (r_m + self.h0),
                 self._speed * math.sin(chi) / ((r_n + self.h0) * math.cos(lat)), self.omega)
 
-    def _integrate(self, y: np.ndarray, t_s: float) -> np.ndarray:
-        """(lat, lon, chi) after t_s along the path, by RK4 steps of at most STEP_S (scalar arithmetic: one
-        target, every tick)."""
+    def _integrate(self, y, t_s: float) -> tuple[float, float, float]:
+        """(lat, lon, chi) after t_s along the path from y, by RK4 steps of at most STEP_S (scalar arithmetic:
+        one state after another)."""
         n = max(1, math.ceil(t_s / STEP_S))
         h = t_s / n
         lat, lon, chi = (float(v) for v in y)
@@ -104,29 +109,59 @@ class PrescribedTarget:
             a4, b4, c4 = self._rate(lat + h * a3, chi + h * c3)
             lat, lon, chi = (lat + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4), lon + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4),
                              chi + h / 6 * (c1 + 2 * c2 + 2 * c3 + c4))
-        return np.array([lat, lon, chi])
+        return lat, lon, chi
+
+    def _new_path(self, y, step_s: float | None) -> None:
+        """The path from state y (lat, lon, chi) at ticks of step_s (None: y alone, before a first step)."""
+        self._step_s, self._k = step_s, 0
+        self._block_ticks = 1 if step_s is None else max(1, round(BLOCK_S / step_s))
+        self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._add_block(y)
+
+    def _add_block(self, y) -> None:
+        """The path's next block of ticks from state y: (lat, lon, chi), the ECEF position (ft) and the velocity
+        V_h (cos(chi) north + sin(chi) east) (ft/s), north and east the local frame's axes in ECEF."""
+        states = [tuple(y)]
+        while len(states) < self._block_ticks:
+            states.append(self._integrate(states[-1], self._step_s))
+        states = np.array(states)
+        lat, lon, chi = states.T
+        ned = earth.ned_from_ecef(lat, lon)
+        velocity = self._speed * (np.cos(chi)[:, None] * ned[:, 0] + np.sin(chi)[:, None] * ned[:, 1])
+        self._blocks.append((states, earth.ecef_ft(lat, lon, self.h0), velocity))
+
+    def _at(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lat, lon, chi), ECEF position and velocity at tick k of the path (its next block added when k needs it)."""
+        b, i = divmod(k, self._block_ticks)
+        if b == len(self._blocks):
+            self._add_block(self._integrate(self._blocks[-1][0][-1], self._step_s))
+        states, position, velocity = self._blocks[b]
+        return states[i], position[i], velocity[i]
 
     def reset(self) -> None:
+        """Back to the start, on the path from the start when one is kept (it is the same every run)."""
         self.t_s = 0.0
-        self._y = self._start
-        self._now = self._ecef()
+        if self._from_start:
+            self._k = 0
+        else:
+            self._new_path(self._start, None)
+            self._from_start = True
+        self._now = self._at(0)
 
     def advance(self, dt_s: float) -> None:
         self.t_s += dt_s
-        self._y = self._integrate(self._y, dt_s)
-        self._now = self._ecef()
+        if dt_s != self._step_s:  # a path at this step from here: the first step, or a change of step
+            from_start = self._from_start and self._k == 0
+            self._new_path(self._now[0], dt_s)
+            self._from_start = from_start
+        self._k += 1
+        self._now = self._at(self._k)
 
     def ecef(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._now
-
-    def _ecef(self) -> tuple[np.ndarray, np.ndarray]:
-        lat, lon, chi = self._y
-        north, east, _ = earth.ned_from_ecef(lat, lon)
-        velocity = self._speed * (math.cos(chi) * north + math.sin(chi) * east)
-        return earth.ecef_ft(lat, lon, self.h0), velocity
+        return self._now[1], self._now[2]
 
     def euler_rad(self) -> np.ndarray:
-        return np.array([*self._attitude, self._y[2] + self._crab])
+        return np.array([*self._attitude, self._now[0][2] + self._crab])
 
     def parameters(self) -> dict:
         return {"kind": self.name, "range_ft": self.range_ft, "lead_rad": self.lead_rad,

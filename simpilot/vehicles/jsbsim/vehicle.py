@@ -7,6 +7,10 @@ airspeed; seed 000 Sec. 3). The target (`target`) is the same for every replica.
 (`geometry`, seed 000 Appendix A) are those of a reticle fixed in the body axes where the target sits at
 trim, so they are 0 at the operating point, as the linear F-14 model's perturbations are.
 
+A tick works on arrays over the replicas: the commands are written and the states read through the JSBSim
+property nodes taken at reset, and the geometry rotates the target's ECEF position and velocity into every
+replica's body axes by one C_be per replica (`earth.body_from_ecef`); the outputs are formed once per tick.
+
 A NaN, ground contact, overspeed or stall of any replica stops the run with one SimulationError naming
 the replica and the cause.
 """
@@ -22,7 +26,7 @@ import numpy as np
 from ...blocks import Pose
 from ...errors import SimulationError
 from ...plant import VehicleModel
-from ...signals import Signal
+from ...signals import Signal, column_index
 from . import earth
 from .fdm import check_properties, make_fdm, set_state, start_engines, throttles
 from .geometry import line_of_sight
@@ -99,6 +103,21 @@ OUTPUTS = (
     ("altitude_ft", "ft", "altitude above sea level"),
     ("throttle_norm", "1", "throttle command of the speed law, held over the next tick"),
 )
+#: the outputs of the line of sight: output -> (column of `geometry.line_of_sight`'s mu, lambda, D, mu', lambda'
+#: in rad and ft, scale)
+LOS_OUTPUTS = {"mu_deg": (0, DEG), "lambda_deg": (1, DEG), "mu_rate_deg_s": (3, DEG), "lambda_rate_deg_s": (4, DEG),
+               "range_ft": (2, 1.0)}
+#: the outputs that are READ columns: output -> (READ column, scale)
+READ_OUTPUTS = {"airspeed_ft_s": ("vt-fps", 1.0), "alpha_deg": ("alpha-rad", DEG), "beta_deg": ("beta-rad", DEG),
+                "nz_g": ("Nz", 1.0), "p_deg_s": ("p-rad_sec", DEG), "q_deg_s": ("q-rad_sec", DEG),
+                "r_deg_s": ("r-rad_sec", DEG), "phi_deg": ("phi-rad", DEG), "theta_deg": ("theta-rad", DEG),
+                "altitude_ft": ("h-sl-ft", 1.0)}
+_COLUMN = {name: i for i, (name, _, _) in enumerate(OUTPUTS)}
+_LOS_COLUMNS = column_index([_COLUMN[n] for n in LOS_OUTPUTS])
+_LOS_SOURCES, _LOS_SCALE = (np.array(v) for v in zip(*LOS_OUTPUTS.values()))
+_READ_COLUMNS = column_index([_COLUMN[n] for n in READ_OUTPUTS])
+_READ_SOURCES = np.array([_I[p] for p, _ in READ_OUTPUTS.values()])
+_READ_SCALE = np.array([k for _, k in READ_OUTPUTS.values()])
 POSE_SIGNALS = tuple((f"{body}_{axis}", unit, f"{body}'s {what} (3-D viewing; local frame at the pursuer's start)")
                      for body in ("pursuer", "target")
                      for axis, unit, what in (("north_ft", "ft", "north position"), ("east_ft", "ft", "east position"),
@@ -150,8 +169,10 @@ class JsbsimVehicle:
         self._throttle0 = self.trim.commands[self._engines[0]]
         self._gains = np.array([c.per_unit for c in spec.controls])
         self._trim_commands = np.array([self.trim.commands.get(c.property, 0.0) for c in spec.controls])
-        self._fdms: list = []
-        self._nodes: list = []
+        self._runs: list = []     # every replica's fdm.run, and the property nodes' setters and getters
+        self._setters: list = []
+        self._getters: list = []
+        self._y = np.zeros((0, len(self.output_signals)))
         lim, a = spec.limits, spec.limits.max_alpha_deg / DEG
         # every READ column must be finite; these must also lie within their limits
         self._lower = np.full(len(READ), -np.inf)
@@ -161,9 +182,9 @@ class JsbsimVehicle:
             self._lower[_I[name]], self._upper[_I[name]] = lo, hi
         self._model: VehicleModel | None = None
         self.target.reset()
-        self.reticle_rad = (0.0, 0.0)
-        mu0, lambda0 = self._geometry(trimmed[None])[:2]
-        self.reticle_rad = (float(mu0[0]), float(lambda0[0]))  # where the target sits at trim (rad)
+        mu0, lambda0 = self._line_of_sight(trimmed[None])[0, :2]
+        self.reticle_rad = (float(mu0), float(lambda0))  # where the target sits at trim (rad)
+        self._reticle = np.array([mu0, lambda0, 0.0, 0.0, 0.0])  # in line_of_sight's columns
         self.observe([sig.name for sig in self.output_signals])
 
     # ---------------------------------------------------------------- lifecycle
@@ -173,37 +194,35 @@ class JsbsimVehicle:
         if missing:
             raise SimulationError(f"vehicle {self.name!r} has no outputs {missing}")
         self._observed = np.array([index[n] for n in names], dtype=int)
-        first_pose = len(OUTPUTS) + len(self.spec.controls)
+        first_command, first_pose = len(OUTPUTS), len(OUTPUTS) + len(self.spec.controls)
+        self._commands_observed = bool(np.any((self._observed >= first_command) & (self._observed < first_pose)))
         self._poses_observed = bool(np.any(self._observed >= first_pose))  # computed only when asked for
-
-    def _new_replica(self):
-        fdm = make_fdm(self.spec.aircraft, self.fdm_dt_s)
-        pm = fdm.get_property_manager()
-        nodes = ([pm.get_node(c.property, True) for c in self.spec.controls],
-                 [pm.get_node(t, True) for t in self._engines],
-                 [pm.get_node(p, False) for p in READ])
-        return fdm, nodes
+        self._y_observed = self._y.take(self._observed, axis=1)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         """Fresh FDMs at the trimmed state (JSBSim keeps engine state across run_ic, so a reused FDM would not
-        repeat its run)."""
-        self._fdms, self._nodes = [], []
+        repeat its run), and the property nodes every tick writes and reads, replica after replica."""
+        fdms = []
         for _ in range(n_replicas):
-            fdm, nodes = self._new_replica()
+            fdm = make_fdm(self.spec.aircraft, self.fdm_dt_s)
             set_state(fdm, self.trim.state, self.trim.commands)
             start_engines(fdm)
             set_state(fdm, self.trim.state, self.trim.commands)
-            self._fdms.append(fdm)
-            self._nodes.append(nodes)
+            fdms.append(fdm)
+        managers = [fdm.get_property_manager() for fdm in fdms]
+        written = (*(c.property for c in self.spec.controls), *self._engines)
+        self._runs = [fdm.run for fdm in fdms]
+        self._setters = [pm.get_node(p, True).set_double_value for pm in managers for p in written]
+        self._getters = [pm.get_node(p, False).get_double_value for pm in managers for p in READ]
         self.target.reset()
         self._t_s = 0.0
-        self._read = np.array([[node.get_double_value() for node in nodes[2]] for nodes in self._nodes])
+        self._read = self._get_properties()
         self._throttle = self._speed_law(self._read)
-        self._y = self._outputs_of(self._read)
+        self._set_outputs(self._read)
 
     def close(self) -> None:
         """The replicas' FDMs are released."""
-        self._fdms, self._nodes = [], []
+        self._runs, self._setters, self._getters = [], [], []
 
     @property
     def throttles(self) -> tuple[str, ...]:
@@ -212,26 +231,40 @@ class JsbsimVehicle:
 
     # ---------------------------------------------------------------- stepping
     def outputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-        y = self._y
-        y[:, len(OUTPUTS):len(OUTPUTS) + len(self._gains)] = self.stick_commands(u)
-        return y[:, self._observed]
+        if self._commands_observed:
+            self._y[:, len(OUTPUTS):len(OUTPUTS) + len(self._gains)] = self.stick_commands(u)
+            return self._y.take(self._observed, axis=1)
+        return self._y_observed
 
     def advance(self, u: np.ndarray, w: np.ndarray) -> None:
-        commands = self.stick_commands(u)
-        substeps = self.spec.substeps
-        for i, (fdm, (control_nodes, throttle_nodes, read_nodes)) in enumerate(zip(self._fdms, self._nodes)):
-            for node, value in zip(control_nodes, commands[i]):
-                node.set_double_value(value)
-            for node in throttle_nodes:
-                node.set_double_value(self._throttle[i])
-            for _ in range(substeps):
-                fdm.run()
-            self._read[i] = [node.get_double_value() for node in read_nodes]
+        self._set_commands(self.stick_commands(u), self._throttle)
+        self._run_fdms()
+        self._read = self._get_properties()
         self.target.advance(self.dt)
         self._t_s += self.dt
         self._check(self._read)
         self._throttle = self._speed_law(self._read)
-        self._y = self._outputs_of(self._read)
+        self._set_outputs(self._read)
+
+    def _set_commands(self, commands: np.ndarray, throttle: np.ndarray) -> None:
+        """Every replica's commands (n, m) and throttle (n,), the same to every engine, written to JSBSim."""
+        n, m = commands.shape
+        values = np.empty((n, m + len(self._engines)))
+        values[:, :m], values[:, m:] = commands, throttle[:, None]
+        for set_value, value in zip(self._setters, values.ravel().tolist()):
+            set_value(value)
+
+    def _run_fdms(self) -> None:
+        """Every replica's FDM over the tick: `substeps` steps."""
+        substeps = range(self.spec.substeps)
+        for run in self._runs:
+            for _ in substeps:
+                run()
+
+    def _get_properties(self) -> np.ndarray:
+        """Every replica's READ properties now, (n_replicas, len(READ))."""
+        values = [get() for get in self._getters]
+        return np.fromiter(values, float, len(values)).reshape(len(self._runs), len(READ))
 
     def _speed_law(self, r: np.ndarray) -> np.ndarray:
         """The throttle held over the next tick, from the replicas' airspeed now."""
@@ -271,27 +304,24 @@ class JsbsimVehicle:
         pm = self._design_fdm.get_property_manager()
         return np.array([[pm.get_node(p, False).get_double_value() for p in READ]])
 
-    def _geometry(self, r: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(mu - mu_reticle, lambda - lambda_reticle, D, mu', lambda') per replica, rad, ft, rad/s."""
+    def _line_of_sight(self, r: np.ndarray) -> np.ndarray:
+        """(mu, lambda, D, mu', lambda') per replica, rad, ft, rad/s; (n, 5). The target's position relative to the
+        pursuer and its velocity, ECEF, are rotated together into the body axes, [d, V_T] = C_be [p_T - p, V_T],
+        and d' = V_T - V - omega x d (`geometry.line_of_sight`)."""
         position, velocity = self.target.ecef()
-        c_be = earth.body_from_ecef(r[:, 3:8])
-        d = np.einsum("nij,nj->ni", c_be, position - r[:, 0:3])
-        v_rel = c_be @ velocity - r[:, 8:11]
-        mu, lam, rng, mu_rate, lam_rate = line_of_sight(d, v_rel, r[:, 11:14])
-        return mu - self.reticle_rad[0], lam - self.reticle_rad[1], rng, mu_rate, lam_rate
+        relative = np.empty((r.shape[0], 3, 2))
+        relative[:, :, 0], relative[:, :, 1] = position - r[:, 0:3], velocity
+        body = earth.body_from_ecef(r[:, 3:8]) @ relative
+        return line_of_sight(body[:, :, 0], body[:, :, 1] - r[:, 8:11], r[:, 11:14])
 
-    def _outputs_of(self, r: np.ndarray) -> np.ndarray:
+    def _set_outputs(self, r: np.ndarray) -> None:
+        """The outputs at the replicas' READ columns `r`: every one (the commands' columns are filled by `outputs`)
+        and the observed ones."""
         n = r.shape[0]
         y = np.zeros((n, len(self.output_signals)))
-        mu, lam, rng, mu_rate, lam_rate = self._geometry(r)
-        y[:, 0], y[:, 1], y[:, 2], y[:, 3], y[:, 4] = mu * DEG, lam * DEG, mu_rate * DEG, lam_rate * DEG, rng
-        y[:, 5] = r[:, _I["vt-fps"]]
-        y[:, 6:8] = r[:, _I["alpha-rad"]:_I["alpha-rad"] + 2] * DEG
-        y[:, 8] = r[:, _I["Nz"]]
-        y[:, 9:12] = r[:, 11:14] * DEG
-        y[:, 12:14] = r[:, 5:7] * DEG
-        y[:, 14] = r[:, _I["h-sl-ft"]]
-        y[:, 15] = self._throttle
+        y[:, _LOS_COLUMNS] = (self._line_of_sight(r) - self._reticle).take(_LOS_SOURCES, axis=1) * _LOS_SCALE
+        y[:, _READ_COLUMNS] = r.take(_READ_SOURCES, axis=1) * _READ_SCALE
+        y[:, _COLUMN["throttle_norm"]] = self._throttle
         if self._poses_observed:
             k = len(OUTPUTS) + len(self._gains)
             origin, c_ref = self._reference
@@ -300,7 +330,7 @@ class JsbsimVehicle:
             position, _ = self.target.ecef()
             y[:, k + 6:k + 9] = c_ref @ (position - origin)
             y[:, k + 9:k + 12] = self.target.euler_rad() * DEG
-        return y
+        self._y, self._y_observed = y, y.take(self._observed, axis=1)
 
     # ---------------------------------------------------------------- models
     def design_state(self) -> np.ndarray:
