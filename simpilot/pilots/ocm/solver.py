@@ -30,7 +30,8 @@ System x' = A x + B u + E w (w white, intensity W), displays y = C x + D u.
 * The noise intensities depend on the variances they produce: a fixed point, iterated
   until every intensity changes by < tol: a secant step per log intensity after a first step that takes
   the geometric mean of old and new (a plain damped iteration oscillates where thresholds steepen the map),
-  finished by Powell's hybrid root finder when the coupling keeps those steps from settling.
+  finished by Powell's hybrid root finder when the coupling keeps those steps from settling
+  (`SECANT_ITERATIONS`, `SLOW_CHANGE`).
 """
 
 from __future__ import annotations
@@ -55,6 +56,11 @@ MIN_RESIDUAL_SLOPE, MAX_LOG_STEP = 0.05, 2.0
 DF_CHUNK = 1024
 #: the noise fixed point stops when no log intensity changes by this much: the design is known to about it
 FIXED_POINT_TOL = 1e-6
+#: the per-intensity secant steps settle a weakly coupled noise fixed point (the F-14's 4 intensities in 17) but
+#: converge only linearly on a coupled one (the hover's 16 took 79): still changing by SLOW_CHANGE after
+#: SECANT_ITERATIONS, the fixed point is finished by Powell's hybrid method, whose Jacobian then pays for itself
+#: (the hover in 37 evaluations)
+SECANT_ITERATIONS, SLOW_CHANGE = 12, 1e-3
 #: the control solutions of the last designs, by the bytes of their problem (`solve_control`): a fit, or a sweep
 #: of the noise ratios, the delay or the attention, poses the same control problem at every design
 CONTROL_CACHE_SIZE = 16
@@ -417,13 +423,16 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     if log_v.shape != (len(didx) + m,) or not np.all(np.isfinite(log_v)):
         raise ValueError(f"start must give {len(didx)} positive observation- and {m} motor-noise intensities")
     change, prev, best = float("nan"), None, (np.inf, log_v)
+    settled = False
     for it in range(1, max_iter + 1):
         r = update(log_v) - log_v
         change = float(np.max(np.abs(r)))
         if change < tol:
-            log_v = log_v + r
+            log_v, settled = log_v + r, True
             break
         best = min(best, (change, log_v), key=lambda b: b[0])
+        if it >= SECANT_ITERATIONS and change > SLOW_CHANGE:
+            break
         step = damping * r
         if prev is not None:
             dz, dr = log_v - prev[0], r - prev[1]
@@ -433,11 +442,12 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
             step = np.clip(-r / slope, -MAX_LOG_STEP, MAX_LOG_STEP)
         prev = (log_v, r)
         log_v = log_v + step
-    else:  # the coupling kept the per-intensity steps from settling: Powell's hybrid method from the best iterate
+    if not settled:  # the coupling kept the per-intensity steps from settling: Powell's hybrid method from the best
+        # iterate
         root = optimize.root(lambda z: update(z) - z, best[1], method="hybr", options={"xtol": tol * 1e-2})
         change = float(np.max(np.abs(update(root.x) - root.x))) if root.success else change
         if change >= tol:
-            raise OcmError(f"noise fixed point did not converge in {max_iter} iterations "
+            raise OcmError(f"noise fixed point did not converge in {it} iterations and {root.nfev} of Powell's method "
                            f"(last relative change {change:.2e})")
         log_v, it = update(root.x), it + root.nfev
     V_y, V_u = np.diag(np.exp(log_v[:len(didx)])), np.diag(np.exp(log_v[len(didx):]))
