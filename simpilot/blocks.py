@@ -11,6 +11,11 @@ Contracts shared by every block:
 * Vehicles and disturbances declare `Signal`s (names with units), unique within the block; pilots
   name the signals they read and the vehicle inputs they give. `parameters()` is a JSON-serialisable
   dict of what the block derived or drew (recorded in the run's log).
+* Fusion (`fused`): a block may also offer what lets the loop step a run of linear blocks as one
+  discrete system: a vehicle its exact map (`DiscreteVehicle`), a disturbance its outputs over a span
+  of ticks (`SpanDisturbance`), a linear pilot its display offsets and noises (`LinearPilot`). A run
+  with a vehicle, disturbance or pilot that does not takes the generic loop. A sink may take a block
+  of ticks at once (`Sink`); one that does not is given a fused run's ticks one by one.
 
 `tests/test_conformance.py` checks every registered block against these contracts.
 """
@@ -32,6 +37,16 @@ if TYPE_CHECKING:
 
 #: any signal or state beyond this magnitude means the closed loop has diverged
 DIVERGENCE_LIMIT = 1e6
+
+
+@dataclass(frozen=True)
+class VehicleSystem:
+    """A vehicle's exact map at the loop rate over its inputs v = [u; w] (its controls, then its exogenous
+    inputs), from x = 0 at reset: x[k+1] = Phi x[k] + G v[k],  y[k] = y0 + C x[k] + D v[k] (its observed
+    outputs, in the order of `observe`)."""
+
+    system: "DiscreteSystem"
+    output_offsets: np.ndarray  # y0
 
 
 class Vehicle(Protocol):
@@ -68,6 +83,16 @@ class Vehicle(Protocol):
     def close(self) -> None: ...
 
 
+class DiscreteVehicle(Vehicle, Protocol):
+    """A vehicle whose ticks are an exact discrete linear system (the linear vehicles)."""
+
+    def discrete_system(self) -> VehicleSystem | None:
+        """The map `outputs` and `advance` run, or None when they run more than it (a forcing of its own)."""
+
+    def check_state(self, x: np.ndarray, t_s: float) -> None:
+        """What `advance` checks every simulated second: the state x (n_replicas, n_states) at t_s."""
+
+
 @dataclass(frozen=True)
 class Pose:
     """A body a vehicle moves, for 3-D viewing: six of its output signals give its position in a local
@@ -100,6 +125,14 @@ class Disturbance(Protocol):
     def parameters(self) -> dict: ...
 
     def close(self) -> None: ...
+
+
+class SpanDisturbance(Disturbance, Protocol):
+    """A disturbance that gives a span of ticks in one evaluation."""
+
+    def outputs_over(self, n_ticks: int) -> np.ndarray:
+        """The observed outputs at the current tick and the n_ticks - 1 after it, (n_ticks, n_replicas,
+        n_observed), as n_ticks of `outputs` and `advance` give them; it then stands n_ticks later."""
 
 
 @dataclass(frozen=True)
@@ -151,6 +184,7 @@ class LinearPilot(Pilot, Protocol):
     """A pilot whose steps are a discrete linear system (the crossover, the OCM, the hands-off pilot)."""
 
     dt: float  # the tick its discrete system is exact at
+    display_offsets: np.ndarray  # y0 of `discrete_system`, one per display (needed when it has displays)
 
     def discrete_system(self) -> "DiscreteSystem":
         """The exact map [displays[k] - y0; n[k]] -> controls[k] that `step` runs, in deviations from the
@@ -158,6 +192,10 @@ class LinearPilot(Pilot, Protocol):
         deviations from trim); n[k] its unit white noises (`noise_inputs` of them), which it draws as
         rng.standard_normal((n_ticks, n_replicas, noise_inputs)) read tick by tick from the generator
         `reset` gave it."""
+
+    def noises(self, n_ticks: int) -> np.ndarray:
+        """The n[k] of its next n_ticks steps, (n_ticks, n_replicas, noise_inputs), drawn as `step` draws
+        them, for a run that steps `discrete_system` instead (needed when it has noise inputs)."""
 
 
 @dataclass(frozen=True)
@@ -173,7 +211,12 @@ class Stream:
 class Sink(Protocol):
     """Receives the signals of every tick (scores, logs, viewers). The loop starts it and feeds it; whoever
     made it closes it (the runner, after finishing a log with the run's metadata), because a run's end
-    is not yet the sink's: `close()` on an unfinished log removes it."""
+    is not yet the sink's: `close()` on an unfinished log removes it.
+
+    A sink may also take a block of ticks at once, ``record_block(k0, values)`` with values (n_ticks,
+    n_replicas, len(stream.names)) of the ticks k0, k0 + 1, ...: the same as `record` of each in turn. A
+    fused run gives blocks when every sink takes them (and then stops at whole simulated seconds), else
+    tick by tick."""
 
     signals: tuple[str, ...] | None  # the signals it reads, or None for every signal of the run
 

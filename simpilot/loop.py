@@ -23,6 +23,17 @@ the displays, controls and sink signals are checked for divergence (and `progres
 is told). Ctrl-C (SIGINT) or SIGTERM ends the run after the current tick, so logs are always finalised
 at a tick boundary. BLAS runs on one thread: the loop's products are small, and a second thread only
 adds contention.
+
+The generic loop above is the reference. A headless run whose blocks are all linear is fused instead
+(`fused`: one product per tick, the same numbers to rounding from the same random draws) when the
+vehicle gives its exact discrete map, the disturbance its outputs over a span of ticks, the pilot its
+`discrete_system()` (`blocks`), the displays and the sink signals are linear combinations (a root sum
+of squares is not), and the batch is small enough to pay (`FusedSystem.pays`: in a large batch the
+block-by-block products are the faster); `fused` is then the system the run stepped, else None. A
+fused run steps spans of ticks: its checks and `progress` come every simulated second as here, a
+sink taking blocks (`Sink.record_block`) gets a span at once, and a stop request (Ctrl-C, SIGTERM,
+`request_stop`) ends it at the next whole simulated second at the latest (after the tick, when a sink
+takes ticks one by one); its sinks always see whole ticks.
 """
 
 from __future__ import annotations
@@ -37,11 +48,11 @@ from dataclasses import dataclass
 from typing import Callable, Iterator
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from . import noise
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
 from .errors import ConfigError, SimulationError
+from .fused import FusedSystem, fuse
 from .signals import SignalMap, column_index
 
 #: the signals that end a run at a tick boundary instead of killing it
@@ -174,9 +185,13 @@ class Loop:
         signals.check(pilot.displays, "display")
         self._stop = False
         self._stopped_by: int | None = None
+        #: the fused system the last run stepped (`fused`), or None when it ran tick by tick
+        self.fused: FusedSystem | None = None
+        self._fusions: dict[tuple, FusedSystem | None] = {}
 
     def request_stop(self, signum: int | None = None) -> None:
-        """Ask the loop to end after the current tick (what Ctrl-C and SIGTERM do)."""
+        """Ask the loop to end after the current tick, a fused run at the next whole simulated second (what
+        Ctrl-C and SIGTERM do)."""
         self._stop = True
         self._stopped_by = signum
 
@@ -184,8 +199,8 @@ class Loop:
             realtime: bool = False, sinks: tuple[Sink, ...] = (),
             progress: Callable[[int, np.ndarray | None], None] | None = None) -> RunResult:
         """One run of `n_replicas` over `duration_s`, stopped early by Ctrl-C or `request_stop()` at a tick
-        boundary ("interrupted"). The vehicle, disturbance and pilot are closed at its end (a later run
-        resets them again); the sinks are left open for their owner."""
+        boundary ("interrupted"; module docstring). The vehicle, disturbance and pilot are closed at its end
+        (a later run resets them again); the sinks are left open for their owner."""
         if n_replicas < 1:
             raise SimulationError(f"replicas must be >= 1, got {n_replicas}")
         if not duration_s > 0 or not np.isfinite(duration_s):
@@ -197,8 +212,10 @@ class Loop:
             raise SimulationError(f"pilot {self.pilot.name!r} flies only in real time")
         if needs.max_replicas is not None and n_replicas > needs.max_replicas:
             raise SimulationError(f"pilot {self.pilot.name!r} flies at most {needs.max_replicas} replica(s) at once")
+        from .resources import one_blas_thread  # (resources imports this module)
+
         with contextlib.ExitStack() as stack:
-            stack.enter_context(threadpool_limits(1, user_api="blas"))
+            stack.enter_context(one_blas_thread())
             stack.enter_context(stopping_on_signals(self))
             scheduling = ""
             if realtime:
@@ -227,21 +244,21 @@ class Loop:
         exogenous = column_index([disturbance_out.index(w) for w in self._exogenous])
         sink_cols = [None if s.signals is None or tuple(s.signals) == sink_names
                      else column_index([sink_names.index(n) for n in s.signals]) for s in sinks]
-        return displays, recorded, sink_names, exogenous, sink_cols
+        return displays, recorded, sink_names, len(disturbance_out), exogenous, sink_cols
 
     def _run(self, n_replicas, seed, duration_s, realtime, sinks, progress, scheduling) -> RunResult:
         n_ticks = int(round(duration_s / self.dt))
         vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
-        displays_plan, sinks_plan, sink_names, exogenous, sink_cols = self._plans(sinks)
+        displays_plan, sinks_plan, sink_names, n_disturbance, exogenous, sink_cols = self._plans(sinks)
+        key = (sink_names, sinks_plan is not None)  # the blocks are built once: their fusion depends on what is read
+        if not realtime and key not in self._fusions:
+            self._fusions[key] = fuse(vehicle, disturbance, pilot, displays_plan, sinks_plan,
+                                      tuple(s.name for s in vehicle.input_signals), n_disturbance, exogenous, self.dt)
+        fusion = None if realtime else self._fusions[key]
+        self.fused = fusion if fusion is not None and fusion.pays(n_replicas) else None
         # the first two children are the disturbance's and the pilot's streams of earlier versions
         rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(_unspawned(seed)).spawn(3)
-        n_inputs = len(vehicle.input_signals)
-        u = np.zeros((n_replicas, n_inputs))
-        held = u if self._drives_all else np.zeros((n_replicas, n_inputs))
-        no_exogenous = np.zeros((n_replicas, 0))
-        check_every = max(1, int(round(1.0 / self.dt)))
         lateness = np.zeros(n_ticks) if realtime else None
-        k = 0
         try:
             vehicle.reset(rng_vehicle, n_replicas)
             disturbance.reset(rng_disturbance, n_replicas)
@@ -250,51 +267,12 @@ class Loop:
             for sink in sinks:
                 names = sink_names if sink.signals is None else tuple(sink.signals)
                 sink.start(Stream(names, tuple(units[n] for n in names), n_replicas, self.dt))
-            # the hot loop: bound methods and flags in locals
-            disturbance_outputs, vehicle_outputs = disturbance.outputs, vehicle.outputs
-            shown_of, step = displays_plan.evaluate, pilot.step
-            recorded_of = None if sinks_plan is None else sinks_plan.evaluate
-            records = [(sink.record, cols) for sink, cols in zip(sinks, sink_cols)]
-            advance_vehicle, advance_disturbance = vehicle.advance, disturbance.advance
-            has_exogenous, drives_all, control_cols = bool(self._exogenous), self._drives_all, self._control_cols
-            t0 = time.perf_counter()
-            while k < n_ticks and not self._stop:
-                if realtime:
-                    deadline = t0 + k * self.dt
-                    wait = deadline - time.perf_counter()
-                    if wait > 0:
-                        time.sleep(wait)
-                    lateness[k] = time.perf_counter() - deadline
-                    if k == PACE_TICKS and lateness[k] > PACE_LATE_TICKS * self.dt:
-                        work = (time.perf_counter() - t0) / k
-                        raise SimulationError(
-                            f"cannot keep real time: {n_replicas:,} replica(s) take {work * 1e3:.1f} ms per tick "
-                            f"against the {self.dt * 1e3:g} ms tick (measured over the first {k} ticks); run "
-                            "fewer replicas, or without real-time pacing")
-                forcing = disturbance_outputs()
-                w = forcing[:, exogenous] if has_exogenous else no_exogenous
-                shown = shown_of(vehicle_outputs(u, w), forcing, u)
-                controls = step(shown)
-                if drives_all:
-                    u = controls
-                else:
-                    held[:, control_cols] = controls
-                    u = held
-                checking = k % check_every == 0
-                if checking:
-                    check_divergence(shown, pilot.displays, k * self.dt, "display")
-                    check_divergence(controls, pilot.controls, k * self.dt, "control")
-                    if progress is not None:
-                        progress(k, None if lateness is None else lateness[:k])
-                if recorded_of is not None:
-                    values = recorded_of(vehicle_outputs(u, w), forcing, u)
-                    if checking:
-                        check_divergence(values, sink_names, k * self.dt)
-                    for record, cols in records:
-                        record(k, values if cols is None else values[:, cols])
-                advance_vehicle(u, w)
-                advance_disturbance()
-                k += 1
+            records = list(zip(sinks, sink_cols))
+            if self.fused is None:
+                k = self._ticks(n_ticks, n_replicas, displays_plan, sinks_plan, sink_names, exogenous, records,
+                                progress, lateness)
+            else:
+                k = self._spans(n_ticks, n_replicas, sinks_plan is not None, sink_names, records, progress)
         finally:  # a stop is consumed by the run it ends (asked for before it, it ends it before its first tick)
             stopped_by, self._stop, self._stopped_by = self._stopped_by, False, None
             for block in (vehicle, disturbance, pilot):
@@ -302,3 +280,100 @@ class Loop:
         timing = Timing(self.dt, lateness[:k], scheduling) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
         return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else stopped_by)
+
+    def _ticks(self, n_ticks, n_replicas, displays_plan, sinks_plan, sink_names, exogenous, records, progress,
+               lateness) -> int:
+        """The generic loop, tick by tick (module docstring); returns the ticks run."""
+        vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
+        n_inputs = len(vehicle.input_signals)
+        u = np.zeros((n_replicas, n_inputs))
+        held = u if self._drives_all else np.zeros((n_replicas, n_inputs))
+        no_exogenous = np.zeros((n_replicas, 0))
+        check_every = max(1, int(round(1.0 / self.dt)))
+        realtime = lateness is not None
+        # the hot loop: bound methods and flags in locals
+        disturbance_outputs, vehicle_outputs = disturbance.outputs, vehicle.outputs
+        shown_of, step = displays_plan.evaluate, pilot.step
+        recorded_of = None if sinks_plan is None else sinks_plan.evaluate
+        records = [(sink.record, cols) for sink, cols in records]
+        advance_vehicle, advance_disturbance = vehicle.advance, disturbance.advance
+        has_exogenous, drives_all, control_cols = bool(self._exogenous), self._drives_all, self._control_cols
+        k = 0
+        t0 = time.perf_counter()
+        while k < n_ticks and not self._stop:
+            if realtime:
+                deadline = t0 + k * self.dt
+                wait = deadline - time.perf_counter()
+                if wait > 0:
+                    time.sleep(wait)
+                lateness[k] = time.perf_counter() - deadline
+                if k == PACE_TICKS and lateness[k] > PACE_LATE_TICKS * self.dt:
+                    work = (time.perf_counter() - t0) / k
+                    raise SimulationError(
+                        f"cannot keep real time: {n_replicas:,} replica(s) take {work * 1e3:.1f} ms per tick "
+                        f"against the {self.dt * 1e3:g} ms tick (measured over the first {k} ticks); run "
+                        "fewer replicas, or without real-time pacing")
+            forcing = disturbance_outputs()
+            w = forcing[:, exogenous] if has_exogenous else no_exogenous
+            shown = shown_of(vehicle_outputs(u, w), forcing, u)
+            controls = step(shown)
+            if drives_all:
+                u = controls
+            else:
+                held[:, control_cols] = controls
+                u = held
+            checking = k % check_every == 0
+            if checking:
+                check_divergence(shown, pilot.displays, k * self.dt, "display")
+                check_divergence(controls, pilot.controls, k * self.dt, "control")
+                if progress is not None:
+                    progress(k, None if lateness is None else lateness[:k])
+            if recorded_of is not None:
+                values = recorded_of(vehicle_outputs(u, w), forcing, u)
+                if checking:
+                    check_divergence(values, sink_names, k * self.dt)
+                for record, cols in records:
+                    record(k, values if cols is None else values[:, cols])
+            advance_vehicle(u, w)
+            advance_disturbance()
+            k += 1
+        return k
+
+    def _spans(self, n_ticks, n_replicas, recording, sink_names, records, progress) -> int:
+        """The fused run (`fused`), span by span, checked as the generic loop checks every simulated second; its
+        sinks get each span as one block when all of them take blocks (`Sink.record_block`), and a stop ends
+        the run at a whole simulated second, else tick by tick with a stop ending it after the tick. Returns
+        the ticks the sinks were given."""
+        fused, vehicle, disturbance, pilot = self.fused, self.vehicle, self.disturbance, self.pilot
+        check_every = max(1, int(round(1.0 / self.dt)))
+        span = fused.span_ticks(n_replicas, check_every)
+        fused.reset(n_replicas, span)
+        noises = pilot.noises if fused.noise_inputs else None
+        blocks = all(hasattr(sink, "record_block") for sink, _ in records)
+        k = 0
+        while k < n_ticks and not (self._stop and (k % check_every == 0 or not blocks)):
+            n = min(span, check_every - k % check_every, n_ticks - k)
+            if progress is not None and k % check_every == 0:  # told before the span: k ticks are done
+                progress(k, None)
+            fused.step(disturbance.outputs_over(n), None if noises is None else noises(n))
+            values = fused.signals()
+            if k % check_every == 0:
+                shown, controls = fused.first_tick()
+                check_divergence(shown, pilot.displays, k * self.dt, "display")
+                check_divergence(controls, pilot.controls, k * self.dt, "control")
+                if recording:
+                    check_divergence(values[0], sink_names, k * self.dt)
+            if blocks:
+                for sink, cols in records:
+                    sink.record_block(k, values if cols is None else values[:, :, cols])
+                k += n
+            else:
+                for tick in values:
+                    for sink, cols in records:
+                        sink.record(k, tick if cols is None else tick[:, cols])
+                    k += 1
+                    if self._stop:
+                        break
+            if k % check_every == 0:
+                vehicle.check_state(fused.vehicle_state(), k * self.dt)
+        return k

@@ -2,8 +2,8 @@
 
 numpy's generators release the GIL while they fill an array, so drawing blocks of ticks on a worker
 thread overlaps random-number generation with the loop. The values are those of
-``rng.standard_normal((n_ticks, n_replicas, width))`` read tick by tick: the block size and the
-thread change nothing but the wall time.
+``rng.standard_normal((n_ticks, n_replicas, width))`` read tick by tick (`next`) or a span of ticks
+at once (`take`): the block size and the thread change nothing but the wall time.
 """
 
 from __future__ import annotations
@@ -52,6 +52,12 @@ class NoiseSource:
         """The next tick's sample, (n_replicas, width)."""
         raise RuntimeError("NoiseSource.next before reset")
 
+    def take(self, n_ticks: int) -> np.ndarray:
+        """The next n_ticks ticks' samples at once, (n_ticks, n_replicas, width): those of n_ticks calls of `next`."""
+        if self._stream is None:
+            raise RuntimeError("NoiseSource.take before reset")
+        return self._stream.take(n_ticks)
+
     def close(self) -> None:
         if self._stream is not None:
             self._stream.close()
@@ -83,13 +89,26 @@ class _Stream:
                 except queue.Full:
                     continue
 
+    def _refill(self) -> None:
+        self._current = self._queue.get() if self._threaded else self._rng.standard_normal(self._shape)
+        self._i = 0
+
     def next(self) -> np.ndarray:
         if self._i == len(self._current):
-            self._current = self._queue.get() if self._threaded else self._rng.standard_normal(self._shape)
-            self._i = 0
+            self._refill()
         sample = self._current[self._i]
         self._i += 1
         return sample
+
+    def take(self, n_ticks: int) -> np.ndarray:
+        parts = []
+        while n_ticks:
+            if self._i == len(self._current):
+                self._refill()
+            parts.append(self._current[self._i:self._i + n_ticks])
+            self._i += len(parts[-1])
+            n_ticks -= len(parts[-1])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def close(self) -> None:
         if self._threaded:

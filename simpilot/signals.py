@@ -6,7 +6,8 @@ s = sqrt(sum_i x_i^2) of signals declared before it (seed 000 Sec. 4: mu error =
 sigma_LOS = sqrt(sigma_mu^2 + sigma_lambda^2)).
 
 * `SignalMap.plan(names)` compiles what one tick needs to produce the named signals from the
-  blocks' outputs (`Plan.evaluate`); only what the names depend on is computed.
+  blocks' outputs (`Plan.evaluate`); only what the names depend on is computed. A plan of linear
+  signals is also a matrix over those outputs (`Plan.linear_map`, for a fused run).
 * `SignalMap.linear_terms(name)` expands a linear signal over the sources, for the design plant.
 * `SignalMap.mean_squares(ms)` carries predicted mean squares to the root sums of squares, exactly:
   E[s^2] = sum_i E[x_i^2].
@@ -174,8 +175,8 @@ class Plan:
     def bind(self, vehicle_observed: Sequence[str], disturbance_observed: Sequence[str]) -> None:
         """Columns of the arrays `evaluate` will receive: the observed vehicle and disturbance outputs
         (supersets of what this plan reads), and every control in declared order."""
-        columns = {"vehicle": list(vehicle_observed), "disturbance": list(disturbance_observed),
-                   "control": [c.name for c in self.signals.controls]}
+        self._columns = columns = {"vehicle": list(vehicle_observed), "disturbance": list(disturbance_observed),
+                                   "control": [c.name for c in self.signals.controls]}
         where = {"vehicle": 0, "disturbance": 1, "control": 2}
         rows = {n: i for i, n in enumerate(self.names)}
         for d in self._derived:
@@ -208,6 +209,18 @@ class Plan:
         for op in self._ops:
             op(columns)
         return buf[:len(self.names)].T
+
+    def linear_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(V, W, U) with `evaluate`'s signals = V vehicle + W disturbance + U controls over the bound columns
+        (`SignalMap.linear_terms`), or None when one of them is a root sum of squares."""
+        if not all(self.signals.is_linear(n) for n in self.names):
+            return None
+        maps = {kind: np.zeros((len(self.names), len(cols))) for kind, cols in self._columns.items()}
+        for row, name in enumerate(self.names):
+            for source, c in self.signals.linear_terms(name).items():
+                kind, _ = self.signals.source(source)
+                maps[kind][row, self._columns[kind].index(source)] += c
+        return maps["vehicle"], maps["disturbance"], maps["control"]
 
 
 def _operation(row: int, d: Derived, operands: list[tuple[int, int]]):

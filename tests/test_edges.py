@@ -85,7 +85,8 @@ def test_a_run_in_past_the_loops_settling_and_a_run_of_years_are_refused(capsys)
     assert "a run-in of 1e+12 s: the loop's slowest mode" in message and "changes nothing" in message
     message = error_line(capsys, "montecarlo", SMALL, "--replicas", 2, "--run-in", "1", "--window", "1e12")
     assert "would take about" in message and "days here" in message and "us per tick, measured" in message
-    assert "at most 7 days" in error_line(capsys, "run", SMALL, "--duration", "1e9", "--no-log")
+    # 1e14 ticks: more than a week however fast the loop goes (a fused run takes ~1 us per tick)
+    assert "at most 7 days" in error_line(capsys, "run", SMALL, "--duration", "1e12", "--no-log")
     assert error_line(capsys, "run", SMALL, "--realtime", "--duration", "1e9", "--no-log") == \
         "a paced run of 1e+09 s takes as long on the wall clock; at most 7 days"
 

@@ -43,6 +43,14 @@ class FilteredNoise:
     def advance(self) -> None:
         self._stepper.advance(self._noise.next())
 
+    def outputs_over(self, n_ticks: int) -> np.ndarray:
+        """`blocks.SpanDisturbance`, by the recursion tick by tick (its noises drawn as they are drawn)."""
+        out = np.empty((n_ticks, *self.outputs().shape))
+        for y in out:
+            y[...] = self.outputs()
+            self.advance()
+        return out
+
     def design_model(self) -> DisturbanceModel:
         return DisturbanceModel(self.filter)
 

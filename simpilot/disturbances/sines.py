@@ -138,14 +138,24 @@ class SumOfSines:
         if self.filter.output in phases_rad:
             self.fixed_phases = np.asarray(phases_rad[self.filter.output], float)
 
+    def _trig(self, t_s: float | np.ndarray) -> np.ndarray:
+        """[sin(omega_i t), cos(omega_i t)] at a time t_s (2 n_sines,), or at each of an array of them."""
+        wt = np.multiply.outer(t_s, self.design.omega_rad_s)
+        return np.concatenate([np.sin(wt), np.cos(wt)], axis=-1)
+
     def outputs(self) -> np.ndarray:
         if self._evaluated != self._k:
-            wt = self.design.omega_rad_s * (self._k * self.dt)
-            trig = np.concatenate([np.sin(wt), np.cos(wt)])
+            trig = self._trig(self._k * self.dt)
             for basis, y in zip(self._basis, self._y):
                 np.dot(trig, basis, out=y)
             self._evaluated = self._k
         return self._y.T
+
+    def outputs_over(self, n_ticks: int) -> np.ndarray:
+        """`blocks.SpanDisturbance`: output j over the ticks is trig (n_ticks, 2 n_sines) @ its basis."""
+        out = np.matmul(self._trig(np.arange(self._k, self._k + n_ticks) * self.dt), self._basis)  # (outputs, ticks, n)
+        self._k += n_ticks
+        return out.transpose(1, 2, 0)
 
     def advance(self) -> None:
         self._k += 1

@@ -146,6 +146,10 @@ class SinesAndNoise:
         for _, _, block in self._parts:
             block.advance()
 
+    def outputs_over(self, n_ticks: int) -> np.ndarray:
+        """`blocks.SpanDisturbance`: each part's states over the ticks, through the filter's outputs."""
+        return np.concatenate([block.outputs_over(n_ticks) for _, _, block in self._parts], axis=2) @ self._C
+
     def design_model(self) -> DisturbanceModel:
         """The whole filter: the sines' filtered-noise equivalents (module docstring); with `exact` (sines a task
         gives, a laboratory's) and every state flown as sines, with those sines too, each component's state

@@ -33,6 +33,12 @@ class ScoreAccumulator:
         self._sum += self._square
         self.n_ticks += 1
 
+    def record_block(self, k0: int, values: np.ndarray) -> None:
+        """`record` of the ticks k0, k0 + 1, ... of values (n_ticks, n_replicas, n_signals) at once."""
+        window = values[max(0, self.start_tick - k0):]
+        self._sum += np.einsum("tij,tij->ij", window, window)
+        self.n_ticks += len(window)
+
     def results(self) -> dict[str, np.ndarray]:
         """Score -> per-replica RMS over the window; empty when no tick fell in it."""
         if self.n_ticks == 0:

@@ -7,7 +7,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..blocks import check_divergence
+from ..blocks import VehicleSystem, check_divergence
+from ..linear.discrete import DiscreteSystem
 from ..linear.model_file import load_model_file
 from ..linear.statespace import zoh
 from ..linear.stepper import LinearStepper
@@ -17,8 +18,9 @@ from ..signals import Signal
 
 class LinearVehicle:
     """x[k+1] = Phi x[k] + G [u; w][k],  y = y0 + C x + D [u; w]: exact for controls u and exogenous
-    inputs w held over each tick, and for the model's forcings (`plant.Forcing`), integrated exactly. Every replica starts at the operating point (x = 0); a state
-    beyond the divergence limit stops the run (checked every simulated second)."""
+    inputs w held over each tick, and for the model's forcings (`plant.Forcing`), integrated exactly. Every replica
+    starts at the operating point (x = 0); a state beyond the divergence limit stops the run (checked every
+    simulated second). Without forcings that map is all it runs (`blocks.DiscreteVehicle`)."""
 
     linear = True
 
@@ -45,9 +47,19 @@ class LinearVehicle:
     def observe(self, names: Sequence[str]) -> None:
         sys = self._model.system
         rows = sys.output_index(list(names), "vehicle output")
-        y0 = np.array([self._model.operating_point.get(n, 0.0) for n in names])
-        D = np.hstack([sys.D[rows], np.zeros((len(rows), 2 * len(self._forcing_omega)))])
-        self._stepper = LinearStepper(self._Phi, self._G, sys.C[rows], D, y0)
+        self._y0 = np.array([self._model.operating_point.get(n, 0.0) for n in names])
+        self._C, self._D = sys.C[rows], sys.D[rows]
+        D = np.hstack([self._D, np.zeros((len(rows), 2 * len(self._forcing_omega)))])
+        self._stepper = LinearStepper(self._Phi, self._G, self._C, D, self._y0)
+
+    def discrete_system(self) -> VehicleSystem | None:
+        """Its map over [u; w] and its observed outputs; None with forcings (inputs of its own)."""
+        if self._forcing_omega.size:
+            return None
+        return VehicleSystem(DiscreteSystem(self._Phi, self._G, self._C, self._D), self._y0)
+
+    def check_state(self, x: np.ndarray, t_s: float) -> None:
+        check_divergence(x, self._model.system.state_names, t_s, "vehicle state")
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         self._stepper.reset(np.zeros((n_replicas, self._Phi.shape[0])))
@@ -68,7 +80,7 @@ class LinearVehicle:
         self._stepper.advance(self._inputs(u, w))
         self._k += 1
         if self._k % self._check_every == 0:
-            check_divergence(self._stepper.state, self._model.system.state_names, self._k * self.dt, "vehicle state")
+            self.check_state(self._stepper.state, self._k * self.dt)
 
     def design_model(self) -> VehicleModel:
         return self._model

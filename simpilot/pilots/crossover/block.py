@@ -39,6 +39,7 @@ class CrossoverPilot:
         self._out = [self.controls.index(a.control) for a in axes]
         self._in_rows = column_index(self._in)
         self._drives_all = self._out == list(range(len(self.controls)))
+        self.display_offsets = np.zeros(len(self.displays)) if display_offsets is None else display_offsets
         self._offsets = None if display_offsets is None else display_offsets[:, None]
         sampled = np.array([a.sampled(dt) for a in axes])  # (axis, [d, phi, g_late, g_early, c, d_K])
         self._late = sampled[:, 0].astype(int)

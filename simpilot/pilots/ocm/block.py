@@ -58,6 +58,7 @@ class OcmPilot:
         self._increments = whole.astype(int)  # n_i
         self._seen_ticks = d + self._increments  # each display's whole ticks of delay (then f_i of one more)
         self._per_display = bool(s.cue_increments_s.any())  # else every display is perceived d ticks late
+        self.display_offsets = np.zeros(len(self.displays)) if display_offsets is None else display_offsets
         self._offsets = None if display_offsets is None else display_offsets[:, None]
         n1, m, ny = s.A1.shape[0], s.T_N.shape[0], s.C1.shape[0]
         self._sizes = (n1, m, ny)
@@ -139,6 +140,10 @@ class OcmPilot:
         motor_out += self._motor_noise
         commands.push(u_c)
         return out  # u[k], held over the tick
+
+    def noises(self, n_ticks: int) -> np.ndarray:
+        """The unit noises of its next n_ticks steps, [observation; motor] (`blocks.LinearPilot`)."""
+        return self._noise.take(n_ticks)
 
     def discrete_system(self) -> DiscreteSystem:
         """The exact map [displays; unit noises (observation, then motor)] -> controls that `step` runs.

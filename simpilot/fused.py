@@ -1,0 +1,289 @@
+"""A run of linear blocks as one exact discrete system, stepped by one product per tick.
+
+The flown vehicle's own map (`blocks.VehicleSystem`), the signal plans' linear combinations
+(`signals.Plan.linear_map`) and the pilot's `discrete_system()` close the loop that the generic loop runs
+block by block (`linear.discrete.feedback`):
+
+    z[k+1] = Phi z[k] + G [e[k]; n[k]],   [displays - y0_p; signals; u][k] = C z[k] + D [e[k]; n[k]]
+
+with z = [x_v; u[k-1] (when a display sees the held control); x_p], e[k] the disturbance's observed outputs
+(then a constant 1 where an operating point or a display offset y0_p enters) and n[k] the pilot's unit noises.
+
+Delay lines are not multiplied: a pilot state whose row of Phi is a single 1 and whose row of G is zero holds
+another's value of the last tick, so z_i[k] = z_r[k - L], r the root of its chain. Roots read over the same
+lags a..b keep their past values on a tape of their own; what tick k reads of them, the window w[k] of ticks
+k - b .. k - a, enters as itself, or as its fewer combinations Q w[k] where M's columns of it have a lower rank
+(Q: rows of M that span the others; the F-14 OCM's 62 past commands enter through 4). The rest of z, the core
+s, steps as
+
+    [s[k+1]; signals[k]] = M [c[k]; e[k]; n[k]; s[k]],   c = [w or Q w of each group of roots]
+
+by one product per tick (and one per Q); the windows of B ticks are taken at once, B the shortest lag read.
+Ticks go in spans of at most a simulated second, the span's records within SPAN_BYTES: the disturbance's
+outputs and the pilot's noises come for a span in one call each, and the sinks receive its signals as one
+block. Only the grouping of the additions differs from the generic loop: the numbers agree to rounding. M is
+dense, and in a large batch its zeros cost more than the generic loop's calls per tick (`FusedSystem.pays`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from .blocks import Disturbance, Pilot, Vehicle, VehicleSystem
+from .linear.discrete import DiscreteSystem, feedback
+from .signals import Plan
+
+#: the multiply-adds by zero a fused tick may spend (M is dense: the vehicle's, the pilot's and the signals' rows are
+#: multiplied over every column) in place of the generic loop's ~25 calls per tick (~1.5 us each): beyond, the generic
+#: loop's block-by-block products are the faster. Measured here (2 shared cores, +-20 %): the F-14 crossover (253 zeros
+#: per replica) fused 10x faster at 1 replica, 1.3x at 1,000, 0.9x at 2,000; the F-14 OCM (1,835) 3x at 1, 1.1x at
+#: 100, 0.7-1x at 1,000; the hover's OCM (11,196) 3.6x at 1, 1.7x at 30, 1.1x at 100, 0.7x at 300
+ZEROS_PER_TICK = 400_000
+#: the most bytes of a span's records (every tick's [c; e; n; s; signals]): few enough to stay in cache
+SPAN_BYTES = 1 << 22
+#: a window enters through its fewer combinations where M's columns of it have a lower rank than its size: the rank
+#: where QR's pivots fall below this fraction of the first (the F-14 OCM's 62 past commands enter through 4)
+LOW_RANK_EPS = 1e-13
+
+
+def fuse(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Plan, recorded: Plan | None,
+         inputs: Sequence[str], n_disturbance: int, exogenous: slice | np.ndarray, dt: float) -> "FusedSystem | None":
+    """The run as one system (module docstring), or None when a block does not offer what that needs
+    (`blocks.DiscreteVehicle`, `blocks.SpanDisturbance`, `blocks.LinearPilot` at the loop's dt) or a plan
+    has a root sum of squares. `displays` and `recorded` are the loop's plans bound to the vehicle's
+    observed outputs and the disturbance's (`n_disturbance` of them, the vehicle's `exogenous` among
+    them); `inputs` are the vehicle's inputs."""
+    realised, system = getattr(vehicle, "discrete_system", None), getattr(pilot, "discrete_system", None)
+    if realised is None or system is None or getattr(pilot, "dt", None) != dt \
+            or getattr(disturbance, "outputs_over", None) is None:
+        return None
+    offsets = getattr(pilot, "display_offsets", None) if pilot.displays else np.zeros(0)
+    vs, P = realised(), system()
+    if vs is None or offsets is None or (P.noise_inputs and getattr(pilot, "noises", None) is None):
+        return None
+    n_out, n_in, m = vs.system.C.shape[0], len(inputs), len(pilot.controls)
+    maps = [(np.zeros((0, n_out)), np.zeros((0, n_disturbance)), np.zeros((0, n_in))) if p is None else p.linear_map()
+            for p in (displays, recorded)]
+    if any(mp is None for mp in maps):
+        return None
+    to_inputs = np.zeros((n_in, m))  # the pilot's controls among the vehicle's inputs (the others stay at trim)
+    to_inputs[[list(inputs).index(c) for c in pilot.controls], np.arange(m)] = 1.0
+    columns = np.arange(n_disturbance)[exogenous]
+    to_exogenous = np.zeros((len(columns), n_disturbance))  # the vehicle's exogenous inputs among the outputs
+    to_exogenous[np.arange(len(columns)), columns] = 1.0
+    plant, constant = _plant(vs, to_inputs, to_exogenous, maps, offsets)
+    closed = feedback(plant, P, n_fed=m, n_seen=len(pilot.displays))
+    return FusedSystem(closed, plant.n_states, vs.system.n_states, n_disturbance, constant, P.noise_inputs,
+                       (len(pilot.displays), maps[1][0].shape[0], m), offsets)
+
+
+def _plant(vs: VehicleSystem, to_inputs: np.ndarray, to_exogenous: np.ndarray, maps, offsets: np.ndarray):
+    """(plant, constant): the vehicle with its displays and signals, state [x_v; u[k-1] if a display sees it],
+    inputs [u; e; 1 if constant], outputs [displays - y0_p; signals] (the signals seeing u[k])."""
+    s = vs.system
+    n_in = to_inputs.shape[0]
+    D_u, D_e = s.D[:, :n_in] @ to_inputs, s.D[:, n_in:] @ to_exogenous
+    (Cx_y, Du_y, De_y, c_y), (Cx_s, Du_s, De_s, c_s) = (
+        (V @ s.C, V @ D_u + U @ to_inputs, V @ D_e + W, V @ vs.output_offsets) for V, W, U in maps)
+    c_y = c_y - offsets
+    hold, constant = bool(np.any(Du_y)), bool(np.any(c_y) or np.any(c_s))
+    nv, m, n_e = s.n_states, to_inputs.shape[1], to_exogenous.shape[1]
+    n_p, ny = nv + (m if hold else 0), len(c_y)
+    Phi, G = np.zeros((n_p, n_p)), np.zeros((n_p, m + n_e + constant))
+    C, D = np.zeros((ny + len(c_s), n_p)), np.zeros((ny + len(c_s), m + n_e + constant))
+    Phi[:nv, :nv], G[:nv, :m], G[:nv, m:m + n_e] = s.Phi, s.G[:, :n_in] @ to_inputs, s.G[:, n_in:] @ to_exogenous
+    C[:ny, :nv], C[ny:, :nv], D[:ny, m:m + n_e], D[ny:, :m], D[ny:, m:m + n_e] = Cx_y, Cx_s, De_y, Du_s, De_s
+    if hold:
+        G[nv:, :m], C[:ny, nv:] = np.eye(m), Du_y
+    if constant:
+        D[:ny, -1], D[ny:, -1] = c_y, c_s
+    return DiscreteSystem(Phi, G, C, D), constant
+
+
+def delay_lines(Phi: np.ndarray, G: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
+    """(root, lag) of every state, z_i[k] = z_root[k - lag]: through the states from `first` on that hold the last
+    tick's value of another from `first` on (a row of Phi a single 1, a row of G zero); lag 0 for the others, and
+    for a cycle of such states (never fed: it is stepped)."""
+    n = Phi.shape[0]
+    states, nonzero = np.arange(n), Phi != 0
+    j = np.argmax(nonzero, axis=1)
+    copy = (states >= first) & (j >= first) & (nonzero.sum(axis=1) == 1) & (Phi[states, j] == 1.0) & (j != states)
+    source = np.where(copy & ~np.any(G, axis=1), j, states)
+    while True:
+        root, lag = states.copy(), np.zeros(n, dtype=int)
+        for _ in range(n):
+            moving = source[root] != root
+            if not moving.any():
+                return root, lag
+            root, lag = np.where(moving, source[root], root), lag + moving
+        stuck = source[root] != root
+        source[stuck] = states[stuck]
+
+
+@dataclass
+class _Line:
+    """Roots read over the same lags a..b (module docstring): their rows of a record, the lags, their rows of c, and
+    Q (None: the window enters itself)."""
+
+    rows: slice
+    lags: tuple[int, int]
+    c: slice
+    Q: np.ndarray | None
+
+
+class FusedSystem:
+    """The fused run of `fuse` (module docstring): `reset` for a batch, then `step` span by span; `signals`,
+    `first_tick` and `vehicle_state` read the span last stepped.
+
+    A span's records, one per tick and one after, hold [c; e; n; s; signals of the tick before]: a tick's product
+    reads its record's [c; e; n; s] and writes the next's [s; signals]. Q comes from an interpolative decomposition
+    of M's columns of the window (`_combinations`); the roots' values go to their tapes after every B ticks."""
+
+    def __init__(self, closed: DiscreteSystem, n_plant: int, n_vehicle: int, n_disturbance: int, constant: bool,
+                 n_noises: int, sizes: tuple[int, int, int], display_offsets: np.ndarray):
+        ny, ns, m = sizes
+        root, lag = delay_lines(closed.Phi, closed.G, n_plant)
+        core = np.flatnonzero(lag == 0)
+        read = (lag > 0) & np.any(np.vstack([closed.Phi[core], closed.C]) != 0, axis=0)
+        lags_of: dict[int, list[int]] = {}
+        for i in np.flatnonzero(read):
+            lags_of.setdefault(int(root[i]), []).append(int(lag[i]))
+        groups: dict[tuple[int, int], list[int]] = {}  # (a, b) -> its roots
+        for r in sorted(lags_of):
+            groups.setdefault((min(lags_of[r]), max(lags_of[r])), []).append(r)
+        grouped = [r for g in groups.values() for r in g]
+        order = [i for i in core if i not in grouped] + grouped  # s: its roots last, group by group
+        # the columns of l: each group's window, tick k - b first, root by root within a tick
+        columns = [(r, L) for (a, b), g in groups.items() for L in range(b, a - 1, -1) for r in g]
+        n_l, n_v, n_s = len(columns), n_disturbance + constant + n_noises, len(order)
+        select = np.zeros((closed.Phi.shape[0], n_l + n_v + n_s))  # each state's column of [l; e; n; s]
+        for j, (r, L) in enumerate(columns):
+            select[(root == r) & (lag == L), j] = 1.0
+        select[order, n_l + n_v + np.arange(n_s)] = 1.0
+        rows = np.r_[ny:ny + ns, 0:ny, ny + ns:ny + ns + m]  # the signals, then the displays and controls
+        A = np.vstack([closed.Phi[order], closed.C[rows]]) @ select
+        A[:, n_l:n_l + n_v] += np.vstack([closed.G[order], closed.D[rows]])
+        entered, at = [], 0  # each group's columns of M: of its window, or of its combinations (P, with Q)
+        for (a, b), g in groups.items():
+            width = (b - a + 1) * len(g)
+            window, Q = A[:, at:at + width], None
+            P, spanning = _combinations(window)
+            if P.shape[1] * (width + A.shape[0]) < width * A.shape[0]:
+                window, Q = P, window[spanning]
+            entered.append((window, Q))
+            at += width
+        A = np.hstack([w for w, _ in entered] + [A[:, n_l:]])
+        #: M: [s[k+1]; signals[k]] = M [c; e; n; s][k]
+        self.step_matrix = A[:n_s + ns]
+        self._check = A[n_s + ns:]  # [displays - y0_p; u][k] = check [c; e; n; s][k]
+        self._offsets = np.concatenate([display_offsets, np.zeros(m)])[:, None]
+        self.noise_inputs, self._ny, self._constant = n_noises, ny, constant
+        n_c = A.shape[1] - n_v - n_s
+        base = n_c + n_v  # the record's rows: [c; e; n] up to base, then s, then the signals
+        self._lines, c, root_row = [], 0, base + n_s - len(grouped)
+        for ((a, b), g), (window, Q) in zip(groups.items(), entered):
+            self._lines.append(_Line(slice(root_row, root_row + len(g)), (a, b), slice(c, c + window.shape[1]), Q))
+            c, root_row = c + window.shape[1], root_row + len(g)
+        self._rows = {"e": slice(n_c, n_c + n_disturbance), "n": slice(base - n_noises, base),
+                      "s": slice(base, base + n_s), "x_v": slice(base, base + n_vehicle),
+                      "signals": slice(base + n_s, base + n_s + ns), "operand": slice(0, base + n_s),
+                      "next": slice(base, base + n_s + ns)}
+        self._record_rows = base + n_s + ns
+        self._history = max((b for _, b in groups), default=0)  # H
+        self._chunk = min((a for a, _ in groups), default=None)  # B
+
+    def span_ticks(self, n_replicas: int, at_most: int) -> int:
+        """The longest span (<= at_most ticks) whose records fit in SPAN_BYTES."""
+        return int(np.clip(SPAN_BYTES // (8 * self._record_rows * n_replicas) - 1, 1, at_most))
+
+    def products(self) -> list[np.ndarray]:
+        """The matrices a tick multiplies (rows, cols) by (cols, n_replicas): M, and each window's Q."""
+        return [self.step_matrix] + [line.Q for line in self._lines if line.Q is not None]
+
+    def pays(self, n_replicas: int) -> bool:
+        """Whether n_replicas are faster fused: its products' zeros times n_replicas within ZEROS_PER_TICK."""
+        return n_replicas * sum(A.size - np.count_nonzero(A) for A in self.products()) <= ZEROS_PER_TICK
+
+    def flops_per_tick(self, n_replicas: int) -> int:
+        """2 rows cols n_replicas for each of the tick's `products` (a span's other work is not counted)."""
+        return sum(2 * A.size * n_replicas for A in self.products())
+
+    def reset(self, n_replicas: int, span_ticks: int) -> None:
+        """Every replica at x = 0 (the blocks' reset), spans of at most `span_ticks`."""
+        S, H, rows = span_ticks, self._history, self._rows
+        self._records = R = np.zeros((S + 1, self._record_rows, n_replicas))
+        if self._constant:
+            R[:, rows["e"].stop] = 1.0
+        # each line's values by tick, span tick j at row at + j; moved back to row H when a span would pass the end
+        self._tapes = [np.zeros((H + 2 * max(S, H) + 1, line.rows.stop - line.rows.start, n_replicas))
+                       for line in self._lines]
+        self._at = H
+        self._steps = [(R[j, rows["operand"]], R[j + 1, rows["next"]]) for j in range(S)]
+        self._ticks = 0  # of the span last stepped
+
+    def step(self, disturbance: np.ndarray, noises: np.ndarray | None) -> None:
+        """One span: the disturbance's outputs and the pilot's noises of its ticks, (n_ticks, n_replicas, n)."""
+        R, H, rows, T = self._records, self._history, self._rows, len(disturbance)
+        if self._ticks:  # the last span's end starts this one
+            R[0, rows["s"]] = R[self._ticks, rows["s"]]
+            self._at += self._ticks
+            if self._lines and self._at + len(R) > len(self._tapes[0]):
+                for tape in self._tapes:
+                    tape[:H + 1] = tape[self._at - H:self._at + 1]
+                self._at = H
+        R[:T, rows["e"]] = disturbance.transpose(0, 2, 1)
+        if self.noise_inputs:
+            R[:T, rows["n"]] = noises.transpose(0, 2, 1)
+        at, chunk, dot, steps, M = self._at, self._chunk or T, np.dot, self._steps, self.step_matrix
+        windows = [_windows(tape, at - line.lags[1], T, line.lags[1] - line.lags[0] + 1)
+                   for tape, line in zip(self._tapes, self._lines)]
+        for j0 in range(0, T, chunk):
+            j1 = min(j0 + chunk, T)
+            for line, window in zip(self._lines, windows):
+                if line.Q is None:
+                    R[j0:j1, line.c] = window[j0:j1]
+                else:
+                    np.matmul(line.Q, window[j0:j1], out=R[j0:j1, line.c])
+            for x, out in steps[j0:j1]:
+                dot(M, x, out=out)
+            for line, tape in zip(self._lines, self._tapes):
+                tape[at + j0 + 1:at + j1 + 1] = R[j0 + 1:j1 + 1, line.rows]
+        self._ticks = T
+
+    def signals(self) -> np.ndarray:
+        """The recorded signals of the span's ticks, (n_ticks, n_replicas, n_signals) (a view, valid until the next
+        `step`)."""
+        return self._records[1:self._ticks + 1, self._rows["signals"]].transpose(0, 2, 1)
+
+    def first_tick(self) -> tuple[np.ndarray, np.ndarray]:
+        """(displays, controls) at the span's first tick, (n_replicas, n) each."""
+        values = (self._check @ self._records[0, self._rows["operand"]] + self._offsets).T
+        return values[:, :self._ny], values[:, self._ny:]
+
+    def vehicle_state(self) -> np.ndarray:
+        """x_v at the tick after the span, (n_replicas, n_states)."""
+        return self._records[self._ticks, self._rows["x_v"]].T
+
+
+def _combinations(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(P, rows): A = P A[rows] to rounding, A[rows] the rows that span A (an interpolative decomposition: QR with
+    column pivoting of A', its rank where the pivots fall below LOW_RANK_EPS of the first; scipy's own
+    `linalg.interpolative` imports scipy.fft and scipy.sparse, 90 ms, for this)."""
+    _, R, pivots = scipy.linalg.qr(A.T, mode="economic", pivoting=True)
+    size = np.abs(np.diag(R))
+    k = int(np.sum(size > LOW_RANK_EPS * size[0]))
+    P = np.zeros((A.shape[0], k))
+    P[pivots[:k]] = np.eye(k)
+    P[pivots[k:]] = scipy.linalg.solve_triangular(R[:k, :k], R[:k, k:]).T
+    return P, pivots[:k]
+
+
+def _windows(tape: np.ndarray, first: int, count: int, ticks: int) -> np.ndarray:
+    """The `count` windows of `ticks` consecutive ticks of tape (n_ticks, n_roots, n_replicas) from tick `first`
+    on, one tick further each: a read-only view (count, ticks n_roots, n_replicas)."""
+    _, n_roots, n = tape.shape
+    return np.lib.stride_tricks.as_strided(tape[first:], (count, ticks * n_roots, n), tape.strides, writeable=False)

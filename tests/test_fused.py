@@ -1,0 +1,188 @@
+"""The fused run (`simpilot.fused`): a run of linear blocks stepped as one discrete system gives the generic loop's
+signals and scores to rounding from the same random draws, is checked for divergence and reports progress as the
+generic loop does, stops at a whole simulated second, and anything not linear takes the generic loop."""
+
+import numpy as np
+import pytest
+
+import simpilot.loop
+from simpilot import noise
+from simpilot.errors import SimulationError
+from simpilot.noise import NoiseSource
+from simpilot.sinks.scores import ScoreAccumulator
+from simpilot.task import load_task
+from tests.conftest import ROOT, SMALL, designed, fixed_elevation, make_loop, write_variant
+
+GUST = ROOT / "tests" / "data" / "gust_task.toml"  # a vehicle with an exogenous input from the disturbance
+HOVER = ROOT / "tasks" / "ah1_hover.toml"  # sines and filtered noise together, a 29-state vehicle
+#: fused and generic signals agree to this fraction of the largest value
+ROUNDING = 1e-9
+
+
+class Recorder:
+    """Every tick of `signals`, taken a block of ticks at a time (`blocks.Sink.record_block`), or tick by tick."""
+
+    def __init__(self, signals, blocks=True, stop_at=None, loop=None):
+        self.signals, self.stop_at, self.loop = tuple(signals), stop_at, loop
+        if blocks:
+            self.record_block = self._record_block
+        self.ticks, self.frames = [], []
+
+    def start(self, stream):
+        self.ticks, self.frames = [], []
+
+    def record(self, k, values):
+        self._record_block(k, values[None])
+
+    def _record_block(self, k0, values):
+        self.ticks.extend(range(k0, k0 + len(values)))
+        self.frames.extend(np.array(values))
+        if self.stop_at is not None and self.ticks[-1] >= self.stop_at:
+            self.loop.request_stop()
+
+    def close(self):
+        pass
+
+
+def linear_signals(task):
+    return [n for n in task.signals.names if task.signals.is_linear(n)]
+
+
+def flown(task, pilot, n, monkeypatch=None, duration=3.0, seed=11, **kw):
+    """(loop, result, signals (n_ticks, n, n_signals), scores) of a run recording every linear signal; the generic
+    loop when `monkeypatch` is given (nothing is fused)."""
+    if monkeypatch is not None:
+        monkeypatch.setattr(simpilot.loop, "fuse", lambda *args: None)
+    loop = make_loop(task, pilot)
+    recorder, scores = Recorder(linear_signals(task)), ScoreAccumulator(task.scores, task.signals, 50)
+    result = loop.run(n_replicas=n, seed=seed, duration_s=duration, sinks=(recorder, scores), **kw)
+    if monkeypatch is not None:
+        monkeypatch.undo()
+    assert recorder.ticks == list(range(result.n_ticks))
+    return loop, result, np.array(recorder.frames), scores.results()
+
+
+def assert_same_run(task, pilot, n, monkeypatch, duration=3.0):
+    loop, result, signals, scores = flown(task, pilot, n, duration=duration)
+    generic, expected, reference, reference_scores = flown(task, pilot, n, monkeypatch, duration=duration)
+    assert loop.fused is not None and generic.fused is None
+    assert result == expected and signals.shape == reference.shape == (result.n_ticks, n, len(linear_signals(task)))
+    assert np.max(np.abs(signals - reference)) <= ROUNDING * np.max(np.abs(reference))
+    assert scores.keys() == reference_scores.keys() == set(task.scores)
+    for name in task.scores:
+        np.testing.assert_allclose(scores[name], reference_scores[name], rtol=ROUNDING, atol=0)
+
+
+@pytest.mark.parametrize("pilot", ["crossover", "ocm"])
+@pytest.mark.parametrize("n", [1, 3])
+def test_a_fused_run_is_the_generic_loop_to_rounding(task, pilot, n, monkeypatch):
+    """The F-14 under the sum of sines: every signal a sink can read (the root sum of squares aside) and every score,
+    with the OCM's noises drawn from the same generator."""
+    assert_same_run(task, pilot, n, monkeypatch)
+
+
+@pytest.mark.parametrize("path,pilot", [(GUST, "crossover"), (SMALL, "ocm"), (SMALL, "crossover"), (SMALL, "none"),
+                                        (HOVER, "ocm")],
+                         ids=["gust-crossover", "lab-ocm", "lab-crossover", "lab-none", "hover-ocm"])
+def test_other_linear_tasks_fuse_to_rounding(path, pilot, monkeypatch):
+    """An exogenous input, filtered noise, the hands-off pilot, sines and noise in one filter with the OCM's cue
+    delays of the hover."""
+    assert_same_run(load_task(path), pilot, 2, monkeypatch, duration=2.0)
+
+
+@pytest.mark.parametrize("pilot", ["crossover", "ocm"])
+def test_an_operating_point_and_display_offsets_fuse_to_rounding(tmp_path, pilot, monkeypatch):
+    """The lab task's x_deg about 5 deg (`test_plant`): the signals' constant and the pilot's display offsets."""
+    vehicle = write_variant(tmp_path, ROOT / "aircraft" / "ks_element.toml", '[[outputs]]\nname = "x_deg"',
+                            '[operating_point]\noutputs = { x_deg = 5.0 }\n\n[[outputs]]\nname = "x_deg"')
+    path = write_variant(tmp_path, SMALL, 'vehicle = "../aircraft/ks_element.toml"', f'vehicle = "{vehicle}"')
+    path.write_text(path.read_text().replace('filter = "lab_ks_filter.toml"',
+                                             f'filter = "{SMALL.parent / "lab_ks_filter.toml"}"'))
+    shifted = load_task(path)
+    assert np.any(designed(shifted, pilot).display_offsets)
+    assert_same_run(shifted, designed(shifted, pilot), 2, monkeypatch)
+
+
+def test_a_pilot_flying_some_of_the_inputs_fuses_to_rounding(task, monkeypatch):
+    from simpilot.pilots.crossover.block import CrossoverPilot
+
+    pitch = CrossoverPilot([designed(task, "crossover").axes[0]], ("delta_ep_in",), task.dt_s)
+    assert_same_run(task, pitch, 2, monkeypatch)
+
+
+def test_what_is_not_linear_takes_the_generic_loop(task):
+    """The structural pilot's switch, a root sum of squares read, real time; and a batch too large to pay."""
+    structural = make_loop(task, "structural")
+    structural.run(n_replicas=1, seed=0, duration_s=0.1, sinks=(ScoreAccumulator(task.scores, task.signals, 0),))
+    assert structural.fused is None
+    loop = make_loop(task, "crossover")
+    loop.run(n_replicas=1, seed=0, duration_s=0.1, sinks=(Recorder(["los_deg"]),))  # a root sum of squares
+    assert loop.fused is None
+    loop.run(n_replicas=1, seed=0, duration_s=0.05, realtime=True)
+    assert loop.fused is None
+    scores = ScoreAccumulator(task.scores, task.signals, 0)
+    loop.run(n_replicas=1, seed=0, duration_s=0.1, sinks=(scores,))
+    assert loop.fused is not None and loop.fused.pays(1000) and not loop.fused.pays(2000)
+    loop.run(n_replicas=2000, seed=0, duration_s=0.05, sinks=(scores,))
+    assert loop.fused is None
+
+
+def test_one_draw_of_many_ticks_is_the_draws_tick_by_tick():
+    """numpy fills standard_normal in C order from one stream: (T, n, w) at once equals T draws of (n, w), so that a
+    fused run can take a span of the OCM's noises at once (`NoiseSource.take`)."""
+    whole = np.random.default_rng(5).standard_normal((37, 3, 6))
+    rng = np.random.default_rng(5)
+    np.testing.assert_array_equal(whole, np.array([rng.standard_normal((3, 6)) for _ in range(37)]))
+
+
+@pytest.mark.parametrize("threaded", [True, False])
+def test_noise_taken_in_spans_is_the_noise_of_each_tick(threaded, monkeypatch):
+    monkeypatch.setattr(noise, "THREADED", threaded)
+    ticks, spans = NoiseSource(4), NoiseSource(4)
+    ticks.reset(np.random.default_rng(2), 3)
+    spans.reset(np.random.default_rng(2), 3)
+    one_by_one = np.array([ticks.next() for _ in range(300)])
+    taken = np.concatenate([spans.take(n) for n in (1, 63, 100, 7, 129)])
+    np.testing.assert_array_equal(taken, one_by_one)
+    ticks.close()
+    spans.close()
+
+
+def test_a_stop_ends_a_fused_run_at_a_whole_second(task):
+    """Asked for during tick 123 (by a sink taking blocks, as Ctrl-C would during a span), the run ends at 2 s: every
+    sink has seen the same whole ticks; a sink taking ticks one by one ends it after the tick, as the generic loop."""
+    loop = make_loop(task, "crossover")
+    stopper = Recorder(["mu_error_deg"], stop_at=123, loop=loop)
+    scores = ScoreAccumulator(task.scores, task.signals, 0)
+    result = loop.run(n_replicas=2, seed=0, duration_s=10.0, sinks=(stopper, scores))
+    assert loop.fused is not None and result.status == "interrupted" and result.n_ticks == 200
+    assert stopper.ticks == list(range(200)) and scores.n_ticks == 200
+    ticking = Recorder(["mu_error_deg"], blocks=False, stop_at=123, loop=loop)
+    result = loop.run(n_replicas=2, seed=0, duration_s=10.0, sinks=(ticking, scores))
+    assert loop.fused is not None and result.n_ticks == 124 and ticking.ticks == list(range(124))
+    loop.request_stop()  # before the run: it ends before its first tick
+    assert loop.run(n_replicas=2, seed=0, duration_s=10.0, sinks=(scores,)).n_ticks == 0
+
+
+def test_progress_is_told_every_simulated_second(task, monkeypatch):
+    told = {}
+    for mode in ("fused", "generic"):
+        if mode == "generic":
+            monkeypatch.setattr(simpilot.loop, "fuse", lambda *args: None)
+        calls = told[mode] = []
+        loop = make_loop(task, "ocm")
+        loop.run(n_replicas=2, seed=0, duration_s=3.5, sinks=(ScoreAccumulator(task.scores, task.signals, 0),),
+                 progress=lambda k, late: calls.append((k, late)))
+        assert (loop.fused is None) == (mode == "generic")
+    assert told["fused"] == told["generic"] == [(0, None), (100, None), (200, None), (300, None)]
+
+
+def test_divergence_is_reported_as_the_generic_loop_reports_it(tmp_path, monkeypatch):
+    bad = load_task(fixed_elevation(tmp_path, -3.0), variant="unit_intensity")
+    messages = []
+    for generic in (False, True):
+        with pytest.raises(SimulationError) as raised:
+            flown(bad, designed(bad, "crossover"), 3, monkeypatch if generic else None, duration=60.0, seed=0)
+        messages.append(str(raised.value))
+    assert messages[0] == messages[1] == ("vehicle state 'w' of replica 2 diverged at t = 3.00 s (value -3.46e+06): "
+                                          "the closed loop is unstable")
