@@ -83,6 +83,15 @@ def fixed_elevation(tmp_path: Path, gain: float) -> Path:
                          f'display = "mu_error_deg"\ncontrol = "delta_ep_in"\ngain = {gain}\ndelay_s = 0.2\n')
 
 
+def shifted_lab_task(tmp_path: Path) -> Path:
+    """The laboratory task with its vehicle's x_deg reported about an operating point of 5 deg."""
+    vehicle = write_variant(tmp_path, ROOT / "aircraft" / "ks_element.toml", '[[outputs]]\nname = "x_deg"',
+                            '[operating_point]\noutputs = { x_deg = 5.0 }\n\n[[outputs]]\nname = "x_deg"')
+    path = write_variant(tmp_path, SMALL, 'vehicle = "../aircraft/ks_element.toml"', f'vehicle = "{vehicle}"')
+    path.write_text(path.read_text().replace('filter = "lab_ks_filter.toml"', f'filter = "{SMALL.parent / "lab_ks_filter.toml"}"'))
+    return path
+
+
 def write_variant(tmp_path: Path, source: Path, old: str, new: str, name: str | None = None) -> Path:
     """A copy of a data file with one text replaced (the original must contain it once); a task copy
     keeps pointing at the repository's vehicle and filter files."""

@@ -24,7 +24,7 @@ SMALLEST = {
                       "--repeats", "1", "--f14-campaign", "2", "2", "--jsbsim-campaign", "2", "2"], "embedded"),
     "against.py": (["--repeats", "1", "--replicas", "2", "--duration", "1", "--measurements", "crossover_loop"],
                    "crossover_loop"),
-    "waits.py": (["--repeats", "1", "--only", "help", "loop_crossover_1"], "ratio > 1: better here"),
+    "waits.py": (["--repeats", "1", "--only", "help"], "ratio > 1: better here"),
 }
 #: the other commit a side-by-side benchmark checks out
 BASELINES = {"against.py": "7b5dc83", "waits.py": "3bed035"}

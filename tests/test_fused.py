@@ -11,7 +11,7 @@ from simpilot.errors import SimulationError
 from simpilot.noise import NoiseSource
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
-from tests.conftest import ROOT, SMALL, designed, fixed_elevation, make_loop, write_variant
+from tests.conftest import ROOT, SMALL, designed, fixed_elevation, make_loop, shifted_lab_task
 
 GUST = ROOT / "tests" / "data" / "gust_task.toml"  # a vehicle with an exogenous input from the disturbance
 HOVER = ROOT / "tasks" / "ah1_hover.toml"  # sines and filtered noise together, a 29-state vehicle
@@ -93,11 +93,7 @@ def test_other_linear_tasks_fuse_to_rounding(path, pilot, monkeypatch):
 @pytest.mark.parametrize("pilot", ["crossover", "ocm"])
 def test_an_operating_point_and_display_offsets_fuse_to_rounding(tmp_path, pilot, monkeypatch):
     """The lab task's x_deg about 5 deg (`test_plant`): the signals' constant and the pilot's display offsets."""
-    vehicle = write_variant(tmp_path, ROOT / "aircraft" / "ks_element.toml", '[[outputs]]\nname = "x_deg"',
-                            '[operating_point]\noutputs = { x_deg = 5.0 }\n\n[[outputs]]\nname = "x_deg"')
-    path = write_variant(tmp_path, SMALL, 'vehicle = "../aircraft/ks_element.toml"', f'vehicle = "{vehicle}"')
-    path.write_text(path.read_text().replace('filter = "lab_ks_filter.toml"',
-                                             f'filter = "{SMALL.parent / "lab_ks_filter.toml"}"'))
+    path = shifted_lab_task(tmp_path)
     shifted = load_task(path)
     assert np.any(designed(shifted, pilot).display_offsets)
     assert_same_run(shifted, designed(shifted, pilot), 2, monkeypatch)

@@ -8,7 +8,7 @@ import pytest
 
 from simpilot import runner
 from simpilot.task import load_task
-from tests.conftest import ROOT, SMALL, record, write_variant
+from tests.conftest import ROOT, record, shifted_lab_task
 
 GUST = ROOT / "tests" / "data" / "gust_task.toml"
 
@@ -66,11 +66,7 @@ def test_the_hands_off_prediction_is_the_disturbance_alone(task):
 def test_an_operating_point_shifts_the_outputs_and_not_the_loop(small, tmp_path):
     """x_deg reported about an operating point of 5 deg: the pilots regulate the deviation, so the run
     is the same loop shifted, and the predicted mean square gains y0^2."""
-    vehicle = write_variant(tmp_path, ROOT / "aircraft" / "ks_element.toml", '[[outputs]]\nname = "x_deg"',
-                            '[operating_point]\noutputs = { x_deg = 5.0 }\n\n[[outputs]]\nname = "x_deg"')
-    task_file = write_variant(tmp_path, SMALL, 'vehicle = "../aircraft/ks_element.toml"', f'vehicle = "{vehicle}"')
-    task_file.write_text(task_file.read_text().replace('filter = "lab_ks_filter.toml"',
-                                                        f'filter = "{SMALL.parent / "lab_ks_filter.toml"}"'))
+    task_file = shifted_lab_task(tmp_path)
     shifted = load_task(task_file)
     assert shifted.plant.operating_point["x_deg"] == 5.0 and shifted.plant.operating_point["error_deg"] == -5.0
     for pilot in ("crossover", "ocm"):
