@@ -63,14 +63,19 @@ class LinearVehicle:
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         self._stepper.reset(np.zeros((n_replicas, self._Phi.shape[0])))
+        self._v = np.zeros((n_replicas, self._G.shape[1]))  # [u; w; forcing] of the tick, filled in place
         self._k = 0
 
     def _inputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-        v = np.hstack([u, w]) if self._exogenous else u
+        """[u; w; cos, sin of each forcing] of tick k (u alone without the others), valid until the next call."""
+        if not (self._exogenous or self._forcing_omega.size):
+            return u
+        v, n_u, n_w = self._v, u.shape[1], w.shape[1]
+        v[:, :n_u] = u
+        v[:, n_u:n_u + n_w] = w
         if self._forcing_omega.size:
             phase = self._forcing_omega * self._k * self.dt
-            tick = np.stack([np.cos(phase), np.sin(phase)], axis=1).ravel()
-            v = np.hstack([v, np.broadcast_to(tick, (v.shape[0], tick.size))])
+            v[:, n_u + n_w:] = np.stack([np.cos(phase), np.sin(phase)], axis=1).ravel()
         return v
 
     def outputs(self, u: np.ndarray, w: np.ndarray) -> np.ndarray:
