@@ -11,7 +11,9 @@ allowed values): the file-format reference is generated from these notes
 
 from __future__ import annotations
 
+import copy
 import errno
+import functools
 import math
 import stat
 import tomllib
@@ -83,6 +85,13 @@ def regular_file(path: Path, what: str, error: type[Exception] = ConfigError) ->
     return info.st_size
 
 
+@functools.lru_cache(maxsize=32)
+def _parsed(text: str) -> dict:
+    """tomllib's parse of a file's text, kept for the next read of the same text (a task's vehicle file is read by
+    the design plant, the signal map and every run's block)."""
+    return tomllib.loads(text)
+
+
 def read_toml(path: str | Path) -> tuple["Section", str]:
     """Parse a TOML file; return its root section and its text (for run metadata)."""
     path = Path(path)
@@ -100,7 +109,7 @@ def read_toml(path: str | Path) -> tuple["Section", str]:
         raise ConfigError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
     text = text.replace("\r\n", "\n").replace("\r", "\n")  # universal newlines, as text-mode reading gives
     try:
-        data = tomllib.loads(text)
+        data = copy.deepcopy(_parsed(text))  # a fresh copy: a task's variant and overrides edit theirs
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: malformed TOML: {exc}") from None
     except RecursionError:

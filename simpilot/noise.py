@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import queue
 import threading
+import weakref
 
 import numpy as np
 
@@ -69,6 +70,9 @@ class NoiseSource:
 
 
 class _Stream:
+    """A stream's blocks, drawn ahead on a worker thread that ends when the stream is closed or dropped (the
+    thread holds the queue, never the stream, so a block's stream is freed with the block)."""
+
     def __init__(self, rng: np.random.Generator, block_shape: tuple[int, int, int]):
         self._rng, self._shape = rng, block_shape
         self._current = np.zeros((0, *block_shape[1:]))
@@ -77,17 +81,8 @@ class _Stream:
         if self._threaded:
             self._queue: queue.Queue = queue.Queue(maxsize=QUEUE_BLOCKS)
             self._stop = threading.Event()
-            threading.Thread(target=self._produce, daemon=True).start()
-
-    def _produce(self) -> None:
-        while not self._stop.is_set():
-            block = self._rng.standard_normal(self._shape)
-            while not self._stop.is_set():
-                try:
-                    self._queue.put(block, timeout=0.1)
-                    break
-                except queue.Full:
-                    continue
+            threading.Thread(target=_produce, args=(rng, block_shape, self._queue, self._stop), daemon=True).start()
+            weakref.finalize(self, self._stop.set)
 
     def _refill(self) -> None:
         self._current = self._queue.get() if self._threaded else self._rng.standard_normal(self._shape)
@@ -113,3 +108,15 @@ class _Stream:
     def close(self) -> None:
         if self._threaded:
             self._stop.set()
+
+
+def _produce(rng: np.random.Generator, shape: tuple[int, int, int], blocks: queue.Queue, stop: threading.Event) -> None:
+    """Fill `blocks` with rng.standard_normal(shape) draws, in order, until `stop` is set."""
+    while not stop.is_set():
+        block = rng.standard_normal(shape)
+        while not stop.is_set():
+            try:
+                blocks.put(block, timeout=0.1)
+                break
+            except queue.Full:
+                continue

@@ -22,7 +22,6 @@ from typing import Iterator
 
 from .errors import Interrupted, SimulationError
 from .loop import Loop
-from .sinks.mcap_log import message_bytes
 
 #: batches below this size are not measured (their memory is a few hundred MB at most)
 MEASURED_FROM_REPLICAS = 4096
@@ -63,6 +62,7 @@ class LogPlan:
 
     @property
     def bytes(self) -> int:
+        from .sinks.mcap_log import message_bytes  # mcap and protobuf: for the runs that log
         return self.n_ticks * message_bytes(self.n_signals, self.n_replicas) + METADATA_BYTES
 
     def check(self, path: Path) -> None:

@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -25,9 +25,11 @@ from .errors import ConfigError, Interrupted
 from .loop import Loop, RunResult, Timing, stopping_on_signals
 from .resources import (MEASURED_FROM_REPLICAS, TIMED_FROM_REPLICA_TICKS, LogPlan, check_memory,
                         check_wall_time)
-from .sinks.mcap_log import TIMING_TOPIC, McapLog, Series
 from .sinks.scores import ScoreAccumulator
 from .task import Task
+
+if TYPE_CHECKING:  # the log's module (mcap, protobuf) is imported by the runs that log
+    from .sinks.mcap_log import Series
 
 _PACKAGES = ("numpy", "scipy", "jsbsim", "mcap", "mcap-protobuf-support", "protobuf", "foxglove-schemas-protobuf")
 #: how the run's generator is split among the blocks
@@ -107,12 +109,14 @@ def log_plan(task: Task, n_replicas: int, duration_s: float, log: LogRequest) ->
 
 def timing_series(timing: Timing) -> Series:
     """A real-time run's lateness per tick, and whether each tick overran (1) or not (0)."""
+    from .sinks.mcap_log import TIMING_TOPIC, Series
     return Series(TIMING_TOPIC, "Timing", {"lateness_s": timing.lateness_s,
                                            "overrun": (timing.lateness_s >= timing.dt_s).astype(float)})
 
 
 def pilot_series(pilot: Pilot) -> tuple[Series, ...]:
     """What a pilot recorded per tick besides its controls (`telemetry()`: a person's raw stick)."""
+    from .sinks.mcap_log import Series
     telemetry = getattr(pilot, "telemetry", None)
     return () if telemetry is None else tuple(
         Series(f"/simpilot/{name}", name.capitalize(), columns) for name, columns in telemetry().items())
@@ -140,6 +144,7 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
             check_wall_time(loop, n_replicas, int(round(duration / task.dt_s)), realtime)
             if request is not None:
                 log_plan(task, n_replicas, duration, request).check(request.path)
+                from .sinks.mcap_log import McapLog
                 sinks = (scores, McapLog(
                     request.path, overwrite=request.overwrite, every=request.every, replicas=request.replicas,
                     poses=getattr(loop.vehicle, "poses", ()),

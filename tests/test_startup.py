@@ -14,10 +14,12 @@ from tests.conftest import ROOT, SMALL
 #: what `import simpilot.cli` (and so `simpilot --help`) must not load
 PARSER_DENIED = ("numpy", "scipy", "dask", "distributed", "pygame", "rerun", "matplotlib", "jsbsim", "mcap", "tqdm",
                  "pandas")
-#: what a run of a linear task must not load: the structural prediction's, the statistics' and the variance
-#: decomposition's scipy modules, the viewers, the person's window, the cluster
+#: what an unlogged run of a linear task with the crossover pilot must not load: the structural prediction's, the
+#: statistics' and the variance decomposition's scipy modules, the viewers, the person's window, the cluster, the
+#: log's libraries, JSBSim and the other pilots
 RUN_DENIED = ("scipy.signal", "scipy.stats", "scipy.interpolate", "scipy.integrate", "dask", "distributed", "pygame",
-              "rerun", "matplotlib")
+              "rerun", "matplotlib", "mcap", "google.protobuf", "jsbsim", "simpilot.pilots.ocm",
+              "simpilot.pilots.structural")
 
 
 def loaded(code: str, names) -> list[str]:

@@ -6,52 +6,61 @@
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from ..blocks import Pilot
 from ..config import Section
 from ..errors import ConfigError
 from ..plant import DesignPlant
-from . import null
-from .context import PilotContext, no_variant
-from .crossover import block as crossover
-from .crossover import report as crossover_report
-from .crossover.reading import read_axes_parameters
-from .ocm import block as ocm
-from .ocm import report as ocm_report
-from .ocm.reading import read_parameters
-from .structural import design as structural
-from .structural import report as structural_report
-from .structural.reading import read_settings
+from .context import PilotContext
+
+
+def _member(where: str | None) -> Callable | None:
+    """``"module:name"`` (a module under simpilot.pilots) -> that function, the module imported when a pilot of the
+    kind is first read, designed or reported: a command imports only the pilots it uses."""
+    if where is None:
+        return None
+    module, name = where.split(":")
+    return getattr(importlib.import_module(f"{__name__}.{module}"), name)
 
 
 @dataclass(frozen=True)
 class PilotKind:
     summary: str
-    read: Callable[[Section, PilotContext, str | None], Any]  # [pilots.<name>] -> parameters
-    design: Callable[[DesignPlant, Any, float], Pilot]       # (plant, parameters, dt) -> block
+    reads: str      # "module:function": [pilots.<name>] -> parameters, (section, context, variant)
+    designs: str    # "module:function": (plant, parameters, dt) -> a `blocks.Pilot`
     has_section: bool = True                                 # it needs a [pilots.<name>] table
-    #: what `simpilot predict` prints of the designed pilot: (pilot, plant, variant) -> lines
-    report: Callable[[Any, DesignPlant, str | None], list[str]] | None = None
+    #: "module:function" of what `simpilot predict` prints of the designed pilot: (pilot, plant, variant) -> lines
+    reports: str | None = None
     #: why its runs have no remnant to fit the OCM's noises to ('' when they do: a person's, a noisy model's)
     no_remnant: str = ""
 
+    @property
+    def read(self) -> Callable[[Section, PilotContext, str | None], Any]:
+        return _member(self.reads)
 
-def _no_parameters(sec: Section, context: PilotContext, variant: str | None) -> None:
-    no_variant("none", variant)
+    @property
+    def design(self) -> Callable[[DesignPlant, Any, float], Any]:
+        return _member(self.designs)
+
+    @property
+    def report(self) -> Callable[[Any, DesignPlant, str | None], list[str]] | None:
+        return _member(self.reports)
 
 
 PILOTS = {
-    "none": PilotKind("hands off: every control at trim", _no_parameters, null.design, has_section=False,
+    "none": PilotKind("hands off: every control at trim", "null:read", "null:design", has_section=False,
                       no_remnant="it moves no control"),
-    "crossover": PilotKind("McRuer's crossover model, one channel per axis (seed 002)", read_axes_parameters,
-                           crossover.design, report=crossover_report.report,
+    "crossover": PilotKind("McRuer's crossover model, one channel per axis (seed 002)",
+                           "crossover.reading:read_axes_parameters", "crossover.block:design",
+                           reports="crossover.report:report",
                            no_remnant="its channels add no remnant, so the OCM's noise ratios have nothing to fit"),
-    "ocm": PilotKind("the Optimal Control Model (Kleinman, Baron & Levison; seed 000)", read_parameters, ocm.design,
-                     report=ocm_report.report),
-    "structural": PilotKind("Hess's structural model, one switching channel per axis (seed 003)", read_settings,
-                            structural.design, report=structural_report.report),
+    "ocm": PilotKind("the Optimal Control Model (Kleinman, Baron & Levison; seed 000)", "ocm.reading:read_parameters",
+                     "ocm.block:design", reports="ocm.report:report"),
+    "structural": PilotKind("Hess's structural model, one switching channel per axis (seed 003)",
+                            "structural.reading:read_settings", "structural.design:design",
+                            reports="structural.report:report"),
 }
 
 

@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..blocks import Needs
+from ..config import Section
 from ..closed_loop import FrequencyLoop
 from ..decomposition import SpectralModel
 from ..linear.discrete import DiscreteSystem
 from ..plant import DesignPlant
 from ..prediction import Prediction, with_exact_loop
+from .context import PilotContext, no_variant
 
 
 #: what the hands-off prediction is
@@ -52,6 +54,11 @@ class NullPilot:
 
     def close(self) -> None:
         """Nothing to release."""
+
+
+def read(sec: Section, context: PilotContext, variant: str | None) -> None:
+    """A pilot without parameters: only its variant is checked (it has none)."""
+    no_variant("none", variant)
 
 
 def design(plant: DesignPlant, params: None, dt: float) -> NullPilot:

@@ -8,12 +8,17 @@ from pathlib import Path
 from ..blocks import Vehicle
 from ..config import read_toml
 from ..errors import ConfigError
-from .jsbsim import JsbsimVehicle, load_jsbsim_vehicle
 from .linear import LinearVehicle, load_linear_vehicle
+
+
+def _load_jsbsim_vehicle(path: str | Path, dt: float) -> Vehicle:
+    from .jsbsim import load_jsbsim_vehicle  # JSBSim is imported by the runs that fly it
+    return load_jsbsim_vehicle(path, dt)
+
 
 #: vehicle kinds: the table that marks a vehicle file of that kind -> the loader of its block
 KINDS = {"model": load_linear_vehicle,    # a linear-model file (`linear.model_file`)
-         "jsbsim": load_jsbsim_vehicle}   # a JSBSim pursuit (`vehicles.jsbsim.reading`)
+         "jsbsim": _load_jsbsim_vehicle}  # a JSBSim pursuit (`vehicles.jsbsim.reading`)
 
 
 def load_vehicle(path: str | Path, dt: float) -> Vehicle:
@@ -28,4 +33,4 @@ def load_vehicle(path: str | Path, dt: float) -> Vehicle:
     return KINDS[kinds[0]](path, dt)
 
 
-__all__ = ["KINDS", "JsbsimVehicle", "LinearVehicle", "load_vehicle"]
+__all__ = ["KINDS", "LinearVehicle", "load_vehicle"]
