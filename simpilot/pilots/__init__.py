@@ -10,6 +10,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from ..blocks import Pilot
 from ..config import Section
 from ..errors import ConfigError
 from ..plant import DesignPlant
