@@ -99,6 +99,10 @@ def crest_factor(design: SinesDesign, phases: np.ndarray, n_points: int = 8192) 
     return float(np.max(np.abs(r)) / np.sqrt(np.mean(r**2)))
 
 
+#: ticks whose [sin, cos] a tick-by-tick run evaluates at once
+TRIG_BLOCK_TICKS = 64
+
+
 class SumOfSines:
     """The filter's outputs in periodic steady state under the sines (a Disturbance block):
 
@@ -132,6 +136,7 @@ class SumOfSines:
         self._basis = np.ascontiguousarray(np.concatenate([z.real, z.imag], axis=2).transpose(0, 2, 1))
         self._y = np.zeros((len(self._observed), n_replicas))
         self._k, self._evaluated = 0, -1
+        self._block_start, self._block = 0, np.zeros((0, 2 * len(self.design.omega_rad_s)))
 
     def fix_phases(self, phases_rad: dict[str, np.ndarray]) -> None:
         """Every replica starts the sines at the phases given for the filter's output (a recorded run's)."""
@@ -145,7 +150,11 @@ class SumOfSines:
 
     def outputs(self) -> np.ndarray:
         if self._evaluated != self._k:
-            trig = self._trig(self._k * self.dt)
+            row = self._k - self._block_start
+            if not 0 <= row < len(self._block):  # the trig of TRIG_BLOCK_TICKS ticks at once, as `outputs_over`'s
+                self._block_start, row = self._k, 0
+                self._block = self._trig(np.arange(self._k, self._k + TRIG_BLOCK_TICKS) * self.dt)
+            trig = self._block[row]
             for basis, y in zip(self._basis, self._y):
                 np.dot(trig, basis, out=y)
             self._evaluated = self._k
