@@ -7,6 +7,7 @@ by the person pilot's `StickMap` (`stick`). The window's close button and Esc en
 
 from __future__ import annotations
 
+import math
 import signal
 
 import numpy as np
@@ -46,7 +47,7 @@ class PygameInput:
         self.config, self.stick_map, self.paced = config, stick_map, paced
         self._mode, self._centre = mode, np.array(window.get_size(), dtype=float) / 2
         self._joystick = None
-        self._keys = np.zeros(len(KEY_AXES))
+        self._keys = [0.0] * len(KEY_AXES)
         self._last_t = 0.0
         self._quit_sent = False
         self.notice = ""  # the last device change, for the HUD
@@ -95,7 +96,7 @@ class PygameInput:
         self.notice = f"joystick: {device.get_name()}"
 
     def reset(self, rng: np.random.Generator) -> None:
-        self._keys[:] = 0.0
+        self._keys = [0.0] * len(KEY_AXES)
         self._last_t = 0.0
         if isinstance(self._joystick, VirtualJoystick):
             self._joystick.reset(rng)
@@ -130,15 +131,16 @@ class PygameInput:
         return np.clip(raw[:n], -1.0, 1.0)
 
     def _key_axes(self, t_s: float) -> np.ndarray:
-        """The raw axes the keys drive (`KEY_PAIRS`), the others 0."""
-        raw = np.zeros(max(self.stick_map.n_axes, max(KEY_AXES) + 1))
+        """The raw axes the keys drive (`KEY_PAIRS`), the others 0: each ramps at the key rate while its key is held
+        and returns towards 0 at the return rate, within [-1, 1] (on floats: four of them, every tick)."""
         dt, self._last_t = t_s - self._last_t, t_s
         pressed = pygame.key.get_pressed()
-        held = np.array([pressed[plus] - pressed[minus] for plus, minus in KEY_PAIRS])
-        returning = np.sign(self._keys) * np.minimum(np.abs(self._keys), self.config.key_return_per_s * dt)
-        self._keys = np.clip(np.where(held != 0, self._keys + held * self.config.key_rate_per_s * dt,
-                                      self._keys - returning), -1.0, 1.0)
-        raw[list(KEY_AXES)] = self._keys
+        ramp, back = self.config.key_rate_per_s * dt, self.config.key_return_per_s * dt
+        raw = np.zeros(max(self.stick_map.n_axes, max(KEY_AXES) + 1))
+        for a, (plus, minus) in enumerate(KEY_PAIRS):
+            held, k = pressed[plus] - pressed[minus], self._keys[a]
+            k = k + held * ramp if held else k - math.copysign(min(abs(k), back), k)
+            self._keys[a] = raw[KEY_AXES[a]] = min(max(k, -1.0), 1.0)
         return raw
 
     def close(self) -> None:
