@@ -9,6 +9,7 @@ Every option is checked when it is parsed; a usage error is one line too.
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import math
 import os
@@ -136,6 +137,7 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
                         help=f"run on the Dask cluster of this scheduler (default: ${ENV_SCHEDULER} if set)")
 
 
+@functools.cache  # built once per process (about 15 ms: argparse looks up a translation for every help string)
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="simpilot", description="Pilot-in-the-loop flight simulator.",
                 epilog="exit codes: 0 ok, 1 a Monte Carlo check disagrees, 2 bad input or error, 3 a Monte Carlo "
