@@ -14,8 +14,9 @@ as the loop runs it:
 as s[k+1] = M s[k] + N n[k] + B_e x_d[k], signal[k] = H s[k] + J n[k] + J_e x_d[k]. Stationary mean
 squares: P = M P M' + N N' for the noises (`linear.discrete.discrete_lyapunov`), plus, per sine
 x_d[k] = Im(g e^{j w k dt}), the steady-state response (whole periods: the sines' powers add). Only
-states reachable from the inputs through the nonzero pattern of M are kept; the others stay exactly
-zero from the zero start.
+states reachable from the inputs and observed by a signal through the nonzero pattern of M are kept: the
+others stay exactly zero from the zero start, or feed no kept state and no signal (the tail of a delay line that
+only a longer-delayed display reads), so the kept states' statistics are the whole loop's.
 
 **Frequency-domain loop** (`FrequencyLoop`): u = Y(jw) e + n, e = P_ed x_d + P_eu u (the pilot's
 displays), every signal s = P_sd x_d + P_su u, with n a remnant injected at the controls:
@@ -62,7 +63,8 @@ class DiscreteLoop:
         return float(np.max(np.abs(np.linalg.eigvals(self.M)), initial=0.0))
 
     def slowest_decay_per_s(self) -> float:
-        """-ln(spectral radius) / dt: the decay rate of the loop's slowest reachable mode."""
+        """-ln(spectral radius) / dt: the decay rate of the loop's slowest mode that the noises reach and a signal
+        sees."""
         rho = self.spectral_radius()
         return float("inf") if rho == 0 else float(-np.log(rho) / self.dt_s)
 
@@ -125,21 +127,23 @@ def discrete_loop(plant: DesignPlant, displays: Sequence[str], pilot: DiscreteSy
     sines = plant.sines is not None
     exogenous = slice(0, nd if sines else 0)
     noises = slice(exogenous.stop, closed.G.shape[1])
-    keep = _reachable(closed.Phi, closed.G)
+    link = closed.Phi != 0
+    keep = np.flatnonzero(_closure(link, np.any(closed.G != 0, axis=1))
+                          & _closure(link.T, np.any(closed.C[signals] != 0, axis=0)))
     forcing = (plant.sines.omega_rad_s, plant.disturbance.state_amplitudes) if sines else (None, None)
     return DiscreteLoop(dt, plant.discrete(dt).names, closed.Phi[np.ix_(keep, keep)], closed.G[keep, noises],
                         closed.G[keep, exogenous], closed.C[signals][:, keep], closed.D[signals, noises],
                         closed.D[signals, exogenous], *forcing)
 
 
-def _reachable(M: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """Indices of the states an input reaches through the nonzero pattern of M (the rest stay 0)."""
-    reach = np.any(inputs != 0, axis=1)
-    link = (M != 0).astype(float)
+def _closure(link: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """The states `start` (a mask) reaches through `link` (link[i, j]: state j feeds state i; its transpose: the
+    states that feed `start`), themselves included."""
+    reach, link = start.copy(), link.astype(float)
     while True:
         grown = reach | (link @ reach > 0)
         if np.array_equal(grown, reach):
-            return np.flatnonzero(reach)
+            return reach
         reach = grown
 
 

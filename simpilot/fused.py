@@ -19,10 +19,13 @@ s, steps as
     [s[k+1]; signals[k]] = M [c[k]; e[k]; n[k]; s[k]],   c = [w or Q w of each group of roots]
 
 by one product per tick (and one per Q); the windows of B ticks are taken at once, B the shortest lag read.
-Ticks go in spans of at most a simulated second, the span's records within SPAN_BYTES: the disturbance's
-outputs and the pilot's noises come for a span in one call each, and the sinks receive its signals as one
-block. Only the grouping of the additions differs from the generic loop: the numbers agree to rounding. M is
-dense, and in a large batch its zeros cost more than the generic loop's calls per tick (`FusedSystem.pays`).
+M is mostly zeros (the hover OCM's: 72 %: its vehicle's rows read neither the filter nor the delayed displays), and
+is multiplied over its tiles (`_tiles`): consecutive rows grouped, a group over the runs of columns where it has
+entries, each run after the first added to the group's rows. Ticks go in spans of at most a simulated second, the
+span's records within SPAN_BYTES: the disturbance's outputs and the pilot's noises come for a span in one call each,
+and the sinks receive its signals as one block. Only the grouping of the additions differs from the generic loop:
+the numbers agree to rounding. In a large batch the tiles' zeros cost more than the generic loop's calls per tick
+(`FusedSystem.pays`).
 """
 
 from __future__ import annotations
@@ -37,12 +40,20 @@ from .blocks import Disturbance, Pilot, Vehicle, VehicleSystem
 from .linear.discrete import DiscreteSystem, feedback
 from .signals import Plan
 
-#: the multiply-adds by zero a fused tick may spend (M is dense: the vehicle's, the pilot's and the signals' rows are
-#: multiplied over every column) in place of the generic loop's ~25 calls per tick (~1.5 us each): beyond, the generic
-#: loop's block-by-block products are the faster. Measured here (2 shared cores, +-20 %): the F-14 crossover (253 zeros
-#: per replica) fused 10x faster at 1 replica, 1.3x at 1,000, 0.9x at 2,000; the F-14 OCM (1,835) 3x at 1, 1.1x at
-#: 100, 0.7-1x at 1,000; the hover's OCM (11,196) 3.6x at 1, 1.7x at 30, 1.1x at 100, 0.7x at 300
+#: what a fused tick may spend beyond its products' entries, in multiply-adds (its tiles' zeros, `CALL_MACS` per call)
+#: in place of the generic loop's ~25 calls per tick (~1.5 us each): beyond, the generic loop's block-by-block products
+#: are the faster. Measured here (2 shared cores, +-20 %), M dense: the F-14 crossover (253 zeros per replica) fused 10x
+#: faster at 1 replica, 1.3x at 1,000, 0.9x at 2,000; the F-14 OCM (1,835) 3x at 1, 1.1x at 100, 0.7-1x at 1,000;
+#: the hover's OCM (11,196) 3.6x at 1, 1.7x at 30, 1.1x at 100, 0.7x at 300. Over its tiles: the F-14 crossover 1.2x at
+#: 1,000, 1.0x at 1,500, 0.9x at 2,000 (fused to 1,500); the F-14 OCM 1.1x at 100, 0.9x at 300, 0.8x at 1,000 (fused
+#: to 300); the hover's condition 12 OCM (18,464 zeros dense, 3,644 in its tiles at 50) 1.4x at 35, 1.2x at 50, 1.2x at
+#: 100 (fused to 35: the rule is conservative for a generic loop as slow as the hover OCM's, 82 us per tick at 1 replica)
 ZEROS_PER_TICK = 400_000
+#: a call's cost in multiply-adds (~1.5 us), and what reading or writing a value of a tile's operand or result costs
+#: beside its products (a tile of few rows reads its columns for few products; an added run writes its rows twice)
+CALL_MACS, TOUCH_MACS = ZEROS_PER_TICK // 25, 4
+#: the most rows a tile groups (the tiling's cost grows with it; the filter of the hover's vestibular OCM: 80 rows)
+GROUP_ROWS = 80
 #: the most bytes of a span's records (every tick's [c; e; n; s; signals]): few enough to stay in cache
 SPAN_BYTES = 1 << 22
 #: a window enters through its fewer combinations where M's columns of it have a lower rank than its size: the rank
@@ -195,26 +206,41 @@ class FusedSystem:
         self._record_rows = base + n_s + ns
         self._history = max((b for _, b in groups), default=0)  # H
         self._chunk = min((a for a, _ in groups), default=None)  # B
+        self._tiles: dict[int, list[tuple[slice, slice, bool]]] = {}
+        self._n_replicas = 1  # of the batch last reset
 
     def span_ticks(self, n_replicas: int, at_most: int) -> int:
         """The longest span (<= at_most ticks) whose records fit in SPAN_BYTES."""
         return int(np.clip(SPAN_BYTES // (8 * self._record_rows * n_replicas) - 1, 1, at_most))
 
-    def products(self) -> list[np.ndarray]:
-        """The matrices a tick multiplies (rows, cols) by (cols, n_replicas): M, and each window's Q."""
-        return [self.step_matrix] + [line.Q for line in self._lines if line.Q is not None]
+    def tiles(self, n_replicas: int) -> list[tuple[slice, slice, bool]]:
+        """M's tiles for n_replicas (`_tiles`, remembered per batch size)."""
+        if n_replicas not in self._tiles:
+            self._tiles[n_replicas] = _tiles(self.step_matrix != 0, n_replicas)
+        return self._tiles[n_replicas]
+
+    def products(self, n_replicas: int | None = None) -> list[np.ndarray]:
+        """The matrices a tick of n_replicas (default: the batch last `reset`) multiplies (rows, cols) by
+        (cols, n_replicas): M's tiles, and each window's Q."""
+        tiles = self.tiles(self._n_replicas if n_replicas is None else n_replicas)
+        return ([self.step_matrix[rows, cols] for rows, cols, _ in tiles]
+                + [line.Q for line in self._lines if line.Q is not None])
 
     def pays(self, n_replicas: int) -> bool:
-        """Whether n_replicas are faster fused: its products' zeros times n_replicas within ZEROS_PER_TICK."""
-        return n_replicas * sum(A.size - np.count_nonzero(A) for A in self.products()) <= ZEROS_PER_TICK
+        """Whether n_replicas are faster fused: the zeros its products multiply, n_replicas times, with CALL_MACS per
+        call beyond the first (a product, or the addition of a run's result), within ZEROS_PER_TICK."""
+        tiles, products = self.tiles(n_replicas), self.products(n_replicas)
+        calls = len(products) + sum(added for _, _, added in tiles) - 1
+        return n_replicas * sum(A.size - np.count_nonzero(A) for A in products) + calls * CALL_MACS <= ZEROS_PER_TICK
 
     def flops_per_tick(self, n_replicas: int) -> int:
         """2 rows cols n_replicas for each of the tick's `products` (a span's other work is not counted)."""
-        return sum(2 * A.size * n_replicas for A in self.products())
+        return sum(2 * A.size * n_replicas for A in self.products(n_replicas))
 
     def reset(self, n_replicas: int, span_ticks: int) -> None:
         """Every replica at x = 0 (the blocks' reset), spans of at most `span_ticks`."""
         S, H, rows = span_ticks, self._history, self._rows
+        self._n_replicas = n_replicas
         self._records = R = np.zeros((S + 1, self._record_rows, n_replicas))
         if self._constant:
             R[:, rows["e"].stop] = 1.0
@@ -222,7 +248,12 @@ class FusedSystem:
         self._tapes = [np.zeros((H + 2 * max(S, H) + 1, line.rows.stop - line.rows.start, n_replicas))
                        for line in self._lines]
         self._at = H
-        self._steps = [(R[j, rows["operand"]], R[j + 1, rows["next"]]) for j in range(S)]
+        operand, after = R[:, rows["operand"]], R[:, rows["next"]]
+        # per tick and tile: (its entries, its columns of the record, its rows of the next record, and for a run added
+        # to its rows the scratch its product goes to)
+        tiles = [(np.ascontiguousarray(self.step_matrix[r, c]), c, r,
+                  np.zeros((r.stop - r.start, n_replicas)) if added else None) for r, c, added in self.tiles(n_replicas)]
+        self._steps = [[(A, operand[j, c], after[j + 1, r], scratch) for A, c, r, scratch in tiles] for j in range(S)]
         self._ticks = 0  # of the span last stepped
 
     def step(self, disturbance: np.ndarray, noises: np.ndarray | None) -> None:
@@ -238,7 +269,7 @@ class FusedSystem:
         R[:T, rows["e"]] = disturbance.transpose(0, 2, 1)
         if self.noise_inputs:
             R[:T, rows["n"]] = noises.transpose(0, 2, 1)
-        at, chunk, dot, steps, M = self._at, self._chunk or T, np.dot, self._steps, self.step_matrix
+        at, chunk, dot, add, steps = self._at, self._chunk or T, np.dot, np.add, self._steps
         windows = [_windows(tape, at - line.lags[1], T, line.lags[1] - line.lags[0] + 1)
                    for tape, line in zip(self._tapes, self._lines)]
         for j0 in range(0, T, chunk):
@@ -248,8 +279,12 @@ class FusedSystem:
                     R[j0:j1, line.c] = window[j0:j1]
                 else:
                     np.matmul(line.Q, window[j0:j1], out=R[j0:j1, line.c])
-            for x, out in steps[j0:j1]:
-                dot(M, x, out=out)
+            for tick in steps[j0:j1]:
+                for A, x, out, scratch in tick:
+                    if scratch is None:
+                        dot(A, x, out=out)
+                    else:
+                        add(out, dot(A, x, out=scratch), out=out)
             for line, tape in zip(self._lines, self._tapes):
                 tape[at + j0 + 1:at + j1 + 1] = R[j0 + 1:j1 + 1, line.rows]
         self._ticks = T
@@ -267,6 +302,54 @@ class FusedSystem:
     def vehicle_state(self) -> np.ndarray:
         """x_v at the tick after the span, (n_replicas, n_states)."""
         return self._records[self._ticks, self._rows["x_v"]].T
+
+
+def _tiles(nonzero: np.ndarray, n_replicas: int) -> list[tuple[slice, slice, bool]]:
+    """(rows, columns, added) of the tiles M is multiplied over for n_replicas (module docstring), `nonzero` its
+    pattern: the grouping of consecutive rows (at most GROUP_ROWS) that costs the least, by dynamic programming over
+    the groups' last rows. A tick's products cost, in multiply-adds: a tile's entries times n_replicas, CALL_MACS per
+    call, TOUCH_MACS per value its operand and result hold (an added run writes its rows twice more); a group's runs
+    of columns with entries are joined across a gap of zeros where multiplying it costs less than a run of its own. A
+    row without entries may end in no tile (its rows of the records then stay zero)."""
+    n_rows = nonzero.shape[0]
+    best, start = np.zeros(n_rows + 1), np.zeros(n_rows + 1, dtype=int)  # the cheapest tiling of rows [0, i)
+    for stop in range(1, n_rows + 1):
+        first = np.arange(stop - 1, max(stop - GROUP_ROWS, 0) - 1, -1)
+        cost = best[first] + _group_costs(np.logical_or.accumulate(nonzero[first], axis=0), stop - first, n_replicas)
+        best[stop], start[stop] = cost.min(), first[np.argmin(cost)]
+    tiles, stop = [], n_rows
+    while stop:
+        first = start[stop]
+        columns = np.flatnonzero(np.any(nonzero[first:stop], axis=0))
+        if len(columns):
+            split = np.flatnonzero(_splits(np.diff(columns) - 1, stop - first, n_replicas)) + 1
+            runs = zip(columns[np.r_[0, split]], columns[np.r_[split - 1, len(columns) - 1]] + 1)
+            tiles[:0] = [(slice(first, stop), slice(a, b), k > 0) for k, (a, b) in enumerate(runs)]
+        stop = first
+    return tiles
+
+
+def _splits(gaps: np.ndarray, n_rows: int | np.ndarray, n_replicas: int) -> np.ndarray:
+    """Whether a group of n_rows splits its runs of columns at each gap of zeros: multiplied, the gap would cost more
+    than a run of its own (a product and an addition, its rows written twice more)."""
+    return gaps * n_rows * n_replicas > 2 * CALL_MACS + 3 * TOUCH_MACS * n_rows * n_replicas
+
+
+def _group_costs(columns: np.ndarray, n_rows: np.ndarray, n_replicas: int) -> np.ndarray:
+    """The products of groups (`_tiles`) in multiply-adds: columns (n_groups, n_cols) the columns with entries of
+    each, n_rows its rows."""
+    n_cols = columns.shape[1]
+    at = np.where(columns, np.arange(n_cols), -1)
+    last = np.maximum.accumulate(at, axis=1)  # the last column with entries up to each
+    gaps = np.where(columns[:, 1:] & (last[:, :-1] >= 0), np.arange(1, n_cols) - last[:, :-1] - 1, 0)
+    rows = n_rows[:, None]
+    split = _splits(gaps, rows, n_replicas)
+    runs = 1 + split.sum(axis=1)
+    first = np.argmax(columns, axis=1)
+    width = last[:, -1] - first + 1 - np.sum(np.where(split, gaps, 0), axis=1)
+    cost = (n_replicas * (n_rows * width + TOUCH_MACS * (width + n_rows * (3 * runs - 2)))
+            + (2 * runs - 1) * CALL_MACS)
+    return np.where(last[:, -1] >= 0, cost, 0.0)
 
 
 def _combinations(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -8,6 +8,7 @@ import pytest
 import simpilot.loop
 from simpilot import noise
 from simpilot.errors import SimulationError
+from simpilot.fused import FusedSystem
 from simpilot.noise import NoiseSource
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
@@ -88,6 +89,26 @@ def test_other_linear_tasks_fuse_to_rounding(path, pilot, monkeypatch):
     """An exogenous input, filtered noise, the hands-off pilot, sines and noise in one filter with the OCM's cue
     delays of the hover."""
     assert_same_run(load_task(path), pilot, 2, monkeypatch, duration=2.0)
+
+
+def test_a_hover_batch_over_m_s_tiles_is_the_generic_loop_to_rounding(monkeypatch):
+    """The hover's OCM at 50 replicas: M multiplied over its tiles (a run added to its rows among them), every tile's
+    rows and columns within M and each entry of M in one tile, and the run the generic loop's to 1e-12."""
+    hover, n = load_task(HOVER), 50
+    monkeypatch.setattr(FusedSystem, "pays", lambda self, n_replicas: True)  # whether it pays is not the point here
+    loop, result, signals, scores = flown(hover, "ocm", n, duration=1.0)
+    monkeypatch.undo()
+    M, tiles = loop.fused.step_matrix, loop.fused.tiles(n)
+    assert len(tiles) > 2 and any(added for _, _, added in tiles)
+    covered = np.zeros(M.shape, dtype=int)
+    for rows, cols, _ in tiles:
+        covered[rows, cols] += 1
+    assert covered.max() == 1 and np.all(covered[M != 0] == 1) and covered.sum() < M.size
+    _, expected, reference, reference_scores = flown(hover, "ocm", n, monkeypatch, duration=1.0)
+    assert result == expected
+    assert np.max(np.abs(signals - reference)) <= 1e-12 * np.max(np.abs(reference))
+    for name in hover.scores:
+        np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-12, atol=0)
 
 
 @pytest.mark.parametrize("pilot", ["crossover", "ocm"])

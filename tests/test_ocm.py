@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy import optimize, signal
 from scipy.special import erfc
 
@@ -225,3 +226,22 @@ def test_every_motor_noise_normalisation_is_described():
     from simpilot.pilots.ocm.solver import MOTOR_VARIANCES
 
     assert set(MOTOR_NORMALISATION) == set(MOTOR_VARIANCES)
+
+
+def test_a_riccati_equation_near_a_solved_one_is_solved_by_newton_s_steps(small_solution, monkeypatch):
+    """The filter's Riccati equation of the lab OCM, solved from a nearby equation's solution (its observation noise
+    10 % higher) by Newton-Kleinman's steps, is scipy's solution to rounding; a start the steps cannot settle from in
+    NEWTON_STEPS falls back to scipy's solver."""
+    from simpilot.pilots.ocm import solver
+
+    s = small_solution
+    a, b, r = s.A1.T, s.C1.T, s.V_y
+    q = s.B1 @ s.B1.T + 1e-3 * np.eye(len(a))
+    reference = scipy.linalg.solve_continuous_are(a, b, q, r)
+    near = scipy.linalg.solve_continuous_are(a, b, q, 1.1 * r)
+    P = solver._newton_care(a, b, q, r, near)
+    assert P is not None
+    np.testing.assert_allclose(P, reference, rtol=0, atol=1e-10 * np.max(np.abs(reference)))
+    monkeypatch.setattr(solver, "NEWTON_STEPS", 1)
+    assert solver._newton_care(a, b, q, r, near) is None
+    np.testing.assert_array_equal(solver._care(a, b, q, r, "filter", near), reference)

@@ -13,6 +13,7 @@ from typing import Sequence
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
 from ..errors import NumericalError
 
@@ -115,6 +116,10 @@ def feedback(plant: DiscreteSystem, controller: DiscreteSystem, n_fed: int | Non
 
 #: the largest entry of M^(2^k) at which the Lyapunov sum takes M's modes as decayed (`discrete_lyapunov`)
 DECAYED = 1e-6
+#: M^(2^k) is multiplied as a sparse matrix while at most this fraction of its entries are nonzero: a loop's delay lines
+#: are shift registers (the hover OCM's 914-state loop: 1 %, 2 %, 4 %, 9 %, then 21 % for k = 0..4), and below it a
+#: sparse product is the faster (measured here: the hover's Lyapunov sums 10-30 % faster than dense throughout)
+SPARSE_DENSITY = 0.1
 
 
 def growth_rate(M: np.ndarray, dt: float, slowest_rad_s: float = 0.0) -> np.ndarray:
@@ -135,24 +140,32 @@ def discrete_lyapunov(M: np.ndarray, Q: np.ndarray) -> np.ndarray:
     (scipy's bilinear solver loses the F-14 OCM's 486-state motion-cue loop, radius 0.99996). The sum
     settling with A = M^(2^k) decayed shows M stable without its eigenvalues (which cost as much as the
     sum); only a sum that does not settle, or settles with A not decayed (a mode Q does not reach), has its
-    spectral radius computed, to tell instability from a slow mode."""
-    P, A = 0.5 * (Q + Q.T), M
+    spectral radius computed, to tell instability from a slow mode. A is sparse while it has few entries
+    (`SPARSE_DENSITY`: A P A' = A (A P)' for P symmetric)."""
+    P, A = 0.5 * (Q + Q.T), _sparse_while_few(scipy.sparse.csr_array(M))
     with np.errstate(over="ignore", invalid="ignore"):
         for _ in range(64):  # rho^(2^64) is negligible for any rho < 1 a double can hold
-            step = A @ P @ A.T
+            step = A @ (A @ P).T if scipy.sparse.issparse(A) else A @ P @ A.T
             P = P + step
             if not np.all(np.isfinite(P)):
                 break
             if not np.any(step) or np.max(np.abs(step)) <= 1e-17 * np.max(np.abs(P)):
-                A = A @ A
-                if np.max(np.abs(A), initial=0.0) <= DECAYED or _spectral_radius(M) < 1:
+                A = _sparse_while_few(A @ A)
+                if (abs(A).max() if A.shape[0] else 0.0) <= DECAYED or _spectral_radius(M) < 1:
                     return 0.5 * (P + P.T)
                 break
-            A = A @ A
+            A = _sparse_while_few(A @ A)
     rho = _spectral_radius(M)
     if rho >= 1:
         raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
     raise NumericalError(f"the discrete Lyapunov sum did not converge (spectral radius {rho:.12f})")
+
+
+def _sparse_while_few(A):
+    """A (sparse or dense) as a sparse array while at most SPARSE_DENSITY of its entries are nonzero, else dense."""
+    if scipy.sparse.issparse(A) and A.nnz > SPARSE_DENSITY * A.shape[0] * A.shape[1]:
+        return A.toarray()
+    return A
 
 
 def _spectral_radius(M: np.ndarray) -> float:

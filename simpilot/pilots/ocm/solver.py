@@ -64,6 +64,10 @@ SECANT_ITERATIONS, SLOW_CHANGE = 12, 1e-3
 #: the control solutions of the last designs, by the bytes of their problem (`solve_control`): a fit, or a sweep
 #: of the noise ratios, the delay or the attention, poses the same control problem at every design
 CONTROL_CACHE_SIZE = 16
+#: a Riccati equation near one solved is solved by Newton's steps from that solution (`_newton_care`): they end at the
+#: first step changing it by less than this fraction of its largest entry (its error then of the order of the square),
+#: in at most NEWTON_STEPS
+NEWTON_TOL, NEWTON_STEPS = 1e-9, 8
 _CONTROL_CACHE: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
@@ -283,7 +287,11 @@ def _augment(model: StateSpace, T_N: np.ndarray, display_idx: list[int]):
     return A1, B1, E1, C1
 
 
-def _care(a, b, q, r, what: str) -> np.ndarray:
+def _care(a, b, q, r, what: str, near: np.ndarray | None = None) -> np.ndarray:
+    """The stabilising solution of a' P + P a - P b r^-1 b' P + q = 0: from `near` (the solution of a nearby equation:
+    the fixed point's, the rate weights' last) by `_newton_care`, else (or when that does not settle) by scipy."""
+    if near is not None and (P := _newton_care(a, b, q, r, near)) is not None:
+        return P
     try:
         P = scipy.linalg.solve_continuous_are(a, b, q, r)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -293,6 +301,28 @@ def _care(a, b, q, r, what: str) -> np.ndarray:
     if not np.all(np.isfinite(P)):
         raise OcmError(f"{what} Riccati equation gave a non-finite solution")
     return P
+
+
+def _newton_care(a, b, q, r, start: np.ndarray) -> np.ndarray | None:
+    """Newton-Kleinman's iteration for a' P + P a - P b r^-1 b' P + q = 0 from `start`: with S = b r^-1 b',
+    a_k = a - S P_k, solve a_k' P_k+1 + P_k+1 a_k = -(q + P_k S P_k) (scipy's Lyapunov solver). It converges
+    quadratically from a stabilising start, so the first step changing P by less than NEWTON_TOL of its largest entry
+    leaves it at rounding; None when NEWTON_STEPS do not get there or P does not stabilise a - S P."""
+    S = b @ np.linalg.solve(r, b.T)
+    P = start
+    with np.errstate(all="ignore"):
+        for _ in range(NEWTON_STEPS):
+            try:
+                step = scipy.linalg.solve_continuous_lyapunov((a - S @ P).T, -(q + P @ S @ P))
+            except (np.linalg.LinAlgError, ValueError):
+                return None
+            step = 0.5 * (step + step.T)
+            if not np.all(np.isfinite(step)):
+                return None
+            change, P = np.max(np.abs(step - P)), step
+            if change <= NEWTON_TOL * np.max(np.abs(P)):
+                return P if np.max(np.linalg.eigvals(a - S @ P).real) < 0 else None
+    return None
 
 
 def solve_control(model: StateSpace, params: OcmParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -323,10 +353,14 @@ def solve_control(model: StateSpace, params: OcmParameters) -> tuple[np.ndarray,
 
 def _rate_weights(A_aug: np.ndarray, B_aug: np.ndarray, Qbar: np.ndarray, n: int, control_weights, target: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`solve_control`'s (L*, T_N, g) for the augmented system, by root-finding the rate weights."""
+    """`solve_control`'s (L*, T_N, g) for the augmented system, by root-finding the rate weights (each Riccati
+    equation solved from the last one's solution)."""
+    last: list[np.ndarray] = []
+
     def lqr(log_g):
         G = np.diag(np.exp(log_g))
-        P = _care(A_aug, B_aug, Qbar, G, "control")
+        P = _care(A_aug, B_aug, Qbar, G, "control", last[0] if last else None)
+        last[:] = [P]
         P22, P21 = P[n:, n:], P[n:, :n]
         return np.linalg.solve(P22, G), np.linalg.solve(P22, P21)
 
@@ -383,9 +417,12 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     Q_w = noise_covariance(A1, E1[:, :k], W, tau)
     Q_u = np.array([noise_covariance(A1, E1[:, k + j:k + j + 1], np.eye(1), tau) for j in range(m)])
 
+    last: list[np.ndarray] = []  # the filter's last Riccati solution, where the next is solved from
+
     def covariance(V_y, V_u):
         W1 = scipy.linalg.block_diag(W, V_u)
-        Sigma = _care(A1.T, C1.T, E1 @ W1 @ E1.T, V_y, "filter")
+        Sigma = _care(A1.T, C1.T, E1 @ W1 @ E1.T, V_y, "filter", last[0] if last else None)
+        last[:] = [Sigma]
         K = Sigma @ C1.T @ np.linalg.inv(V_y)
         drive = Mt @ K @ V_y @ K.T @ Mt.T
         X_hat = scipy.linalg.solve_continuous_lyapunov(Acl, -0.5 * (drive + drive.T))
@@ -445,11 +482,13 @@ def solve(model: StateSpace, W: np.ndarray, params: OcmParameters, *, tol: float
     if not settled:  # the coupling kept the per-intensity steps from settling: Powell's hybrid method from the best
         # iterate
         root = optimize.root(lambda z: update(z) - z, best[1], method="hybr", options={"xtol": tol * 1e-2})
-        change = float(np.max(np.abs(update(root.x) - root.x))) if root.success else change
-        if change >= tol:
+        if root.success:
+            mapped = update(root.x)
+            change = float(np.max(np.abs(mapped - root.x)))
+        if not root.success or change >= tol:
             raise OcmError(f"noise fixed point did not converge in {it} iterations and {root.nfev} of Powell's method "
                            f"(last relative change {change:.2e})")
-        log_v, it = update(root.x), it + root.nfev
+        log_v, it = mapped, it + root.nfev
     V_y, V_u = np.diag(np.exp(log_v[:len(didx)])), np.diag(np.exp(log_v[len(didx):]))
     X, K, X_hat = covariance(V_y, V_u)
     _, _, N = intensities(X, X_hat)

@@ -1,0 +1,54 @@
+"""The exact discrete loop's statistics (`linear.discrete.discrete_lyapunov`, `closed_loop.discrete_loop`): the sum's
+sparse start is its dense doubling to rounding and scipy's solution on a well-conditioned loop, and the states a loop
+keeps (reached by its noises, seen by a signal) carry the whole loop's statistics."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import simpilot.linear.discrete as discrete
+from simpilot.closed_loop import DiscreteLoop, discrete_loop, loop_plant
+from simpilot.linear.discrete import discrete_lyapunov, feedback
+from simpilot.task import load_task
+from tests.conftest import ROOT, designed
+
+HOVER = ROOT / "tasks" / "ah1_hover.toml"
+
+
+@pytest.fixture(scope="module")
+def lab_loop(small):
+    pilot = designed(small, "ocm")
+    return discrete_loop(small.plant, pilot.displays, pilot.discrete_system(), pilot.dt)
+
+
+def test_the_sparse_start_is_the_dense_doubling_and_scipy_s_solution(lab_loop, monkeypatch):
+    """The lab OCM's loop (its delay lines: M mostly zeros) summed sparse while M^(2^k) is, and dense throughout."""
+    M, Q = lab_loop.M, lab_loop.N @ lab_loop.N.T
+    assert np.count_nonzero(M) <= discrete.SPARSE_DENSITY * M.size
+    P = discrete_lyapunov(M, Q)
+    monkeypatch.setattr(discrete, "SPARSE_DENSITY", 0.0)
+    dense = discrete_lyapunov(M, Q)
+    assert np.max(np.abs(P - dense)) <= 1e-12 * np.max(np.abs(dense))
+    reference = scipy.linalg.solve_discrete_lyapunov(M, Q)
+    assert np.max(np.abs(P - reference)) <= 1e-8 * np.max(np.abs(reference))
+    np.testing.assert_allclose(M @ P @ M.T + Q, P, rtol=0, atol=1e-12 * np.max(np.abs(P)))
+
+
+def test_the_loop_keeps_what_the_noises_reach_and_a_signal_sees():
+    """The hover's condition 8 (g-seat): its motion cues are perceived sooner than its visual displays, so the
+    perceived line is longer than the motion cues' delays: their tails feed nothing and are left out, and the kept
+    loop's mean squares and slowest mode are the whole loop's to rounding."""
+    task = load_task(HOVER, "filtered_noise", "c08_moving_gseat")
+    pilot = task.make_pilot("ocm")
+    plant, ny = loop_plant(task.plant, pilot.displays, pilot.dt), len(pilot.displays)
+    closed = feedback(plant, pilot.discrete_system(), n_fed=len(task.plant.controls), n_seen=ny)
+    signals = slice(ny, plant.C.shape[0])
+    whole = DiscreteLoop(pilot.dt, task.plant.discrete(pilot.dt).names, closed.Phi, closed.G, closed.G[:, :0],
+                         closed.C[signals], closed.D[signals], closed.D[signals, :0])
+    kept = discrete_loop(task.plant, pilot.displays, pilot.discrete_system(), pilot.dt)
+    assert kept.M.shape[0] < whole.M.shape[0]
+    want, got = whole.mean_squares(), kept.mean_squares()
+    assert got.keys() == want.keys()
+    for name, value in want.items():
+        assert got[name] == pytest.approx(value, rel=1e-11, abs=1e-300)
+    assert kept.spectral_radius() == pytest.approx(whole.spectral_radius(), rel=1e-12)
