@@ -417,7 +417,7 @@ def write_outputs(study: Study, out: Path) -> list[Path]:
               "cost-optimal share of attention to elevation; resolution_mu_over_threshold: a ratio):", "",
               "| effect | " + " | ".join(r.name for r in study.rows) + " |", "|---|" + "---|" * len(study.rows)]
     for k in base.effects:
-        lines.append(f"| {k} | " + " | ".join(f"{r.effects[k]:+.3f}" for r in study.rows) + " |")
+        lines.append(f"| {k} | " + " | ".join(f"{round(r.effects[k], 3) + 0.0:+.3f}" for r in study.rows) + " |")  # a rounded 0 unsigned
     lines += ["", "## The seed's statements", "",
               f"Measured value, and whether it lies within the bound the words set (the bounds: {ABOUT_THE_SAME:.0%} for "
               f"\"about the same\", a factor {ORDER:g} for an order of magnitude, {INSENSITIVE:.0%} for \"relatively "
