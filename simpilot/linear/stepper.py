@@ -19,10 +19,12 @@ class LinearStepper:
         self._step = np.vstack([np.hstack([G, Phi]), np.hstack([C @ G, C @ Phi])])
         self._C_T = np.ascontiguousarray(C.T)
         self._through = np.flatnonzero(np.any(D != 0, axis=1))  # the outputs with feedthrough
+        if self._through.size and np.all(np.diff(self._through) == 1):  # consecutive rows: a view, not an index
+            self._through = slice(int(self._through[0]), int(self._through[-1]) + 1)
         self._D = np.ascontiguousarray(D[self._through])
         self._y0 = np.asarray(y0, float)[:, None]
         self._offset = bool(np.any(self._y0))
-        self._plain = not (self._through.size or self._offset)
+        self._plain = not (self._D.shape[0] or self._offset)
         self._buffers = (np.zeros((self.n_inputs + self.n_states + self.n_outputs, 0)),) * 2
 
     def reset(self, x0: np.ndarray) -> None:
@@ -30,6 +32,7 @@ class LinearStepper:
         self._buffers = (np.zeros((rows, x0.shape[0])), np.zeros((rows, x0.shape[0])))
         self._views = tuple(b[self.n_inputs + self.n_states:].T for b in self._buffers)  # the outputs
         self._outputs = np.zeros((self.n_outputs, x0.shape[0]))  # with feedthrough or an operating point
+        self._through_out = np.zeros((self._D.shape[0], x0.shape[0]))  # D v
         z = self._buffers[0]
         z[self.n_inputs:self.n_inputs + self.n_states] = x0.T
         z[self.n_inputs + self.n_states:] = (x0 @ self._C_T).T
@@ -45,8 +48,8 @@ class LinearStepper:
             return self._views[0]
         y = self._outputs
         np.copyto(y, self._buffers[0][self.n_inputs + self.n_states:])
-        if self._through.size:
-            y[self._through] += np.dot(self._D, v.T)
+        if self._D.shape[0]:
+            y[self._through] += np.dot(self._D, v.T, out=self._through_out)
         if self._offset:
             y += self._y0
         return y.T
