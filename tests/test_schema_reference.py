@@ -9,6 +9,8 @@ from simpilot.schema import FORMATS, formats, page, unit, unreached
 
 from .conftest import ROOT
 
+pytestmark = pytest.mark.xdist_group("schema_reference")  # one worker reads every file once (`found`)
+
 
 @pytest.fixture(scope="module")
 def found():
