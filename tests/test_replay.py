@@ -274,6 +274,8 @@ def test_web_serves_the_viewer_connected_to_the_replay_on_this_machine_only(f14_
     finally:
         replay.close()
     assert replay.server.returncode is not None
+    # the server's binary (a child of `python -m rerun`) is stopped with it: nothing listens on its ports any more
+    assert listening_addresses(web_port) == listening_addresses(grpc_port) == set()
 
 
 def test_web_on_a_taken_port_is_one_error(f14_log):

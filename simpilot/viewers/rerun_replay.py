@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -201,16 +202,22 @@ class Replay:
         return lines[-1] if lines else "it said nothing"
 
     def close(self) -> None:
-        """Stop the web server `serve` started (if any)."""
+        """Stop the web server `serve` started (if any): its whole session, since `python -m rerun` runs the server's
+        binary as a child that would otherwise outlive it and keep the ports."""
         server = getattr(self, "server", None)
-        if server is not None and server.poll() is None:
+        if server is None:
+            return
+        if server.poll() is None:
             self.recording.disconnect()
-            server.terminate()
-            try:
-                server.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait()
+        try:
+            os.killpg(server.pid, signal.SIGTERM)  # the session `serve` started it in
+        except ProcessLookupError:
+            return
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, signal.SIGKILL)
+            server.wait()
 
     def spawn(self) -> None:
         """Send the replay to a native Rerun viewer started for it."""
