@@ -88,9 +88,9 @@ def flop_lines(task, loop: Loop, n: int, duration: float, wall: float, repeats: 
     if fused is None:
         return [f"{n:,} replicas: not fused (the generic loop is the faster for so many), no FLOP count"]
     flops = fused.flops_per_tick(n)
-    shapes = " + ".join(f"2 x {A.shape[0]} x {A.shape[1]} x {n:,}" for A in fused.products())
+    shapes = " + ".join(f"2 x {A.shape[0]} x {A.shape[1]} x {n:,}" for A in fused.products(n))
     achieved = flops * (duration / task.dt_s) / wall / 1e9
-    limit = flops / seconds_alone(fused.products(), n, repeats) / 1e9
+    limit = flops / seconds_alone(fused.products(n), n, repeats) / 1e9
     return [f"{n:,} replicas, fused: {flops / 1e6:.2f} MFLOP per tick ({shapes}), {achieved:.2f} GFLOP/s achieved",
             f"FLOP limit: the same products alone {limit:.2f} GFLOP/s (a {MATMUL}x{MATMUL} matmul: "
             f"{matmul_gflops():.1f} GFLOP/s); achieved / limit = {achieved / limit:.2f}"]

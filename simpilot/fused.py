@@ -207,7 +207,6 @@ class FusedSystem:
         self._history = max((b for _, b in groups), default=0)  # H
         self._chunk = min((a for a, _ in groups), default=None)  # B
         self._tiles: dict[int, list[tuple[slice, slice, bool]]] = {}
-        self._n_replicas = 1  # of the batch last reset
 
     def span_ticks(self, n_replicas: int, at_most: int) -> int:
         """The longest span (<= at_most ticks) whose records fit in SPAN_BYTES."""
@@ -219,11 +218,10 @@ class FusedSystem:
             self._tiles[n_replicas] = _tiles(self.step_matrix != 0, n_replicas)
         return self._tiles[n_replicas]
 
-    def products(self, n_replicas: int | None = None) -> list[np.ndarray]:
-        """The matrices a tick of n_replicas (default: the batch last `reset`) multiplies (rows, cols) by
-        (cols, n_replicas): M's tiles, and each window's Q."""
-        tiles = self.tiles(self._n_replicas if n_replicas is None else n_replicas)
-        return ([self.step_matrix[rows, cols] for rows, cols, _ in tiles]
+    def products(self, n_replicas: int) -> list[np.ndarray]:
+        """The matrices a tick of n_replicas multiplies (rows, cols) by (cols, n_replicas): M's tiles, and each
+        window's Q."""
+        return ([self.step_matrix[rows, cols] for rows, cols, _ in self.tiles(n_replicas)]
                 + [line.Q for line in self._lines if line.Q is not None])
 
     def pays(self, n_replicas: int) -> bool:
@@ -240,7 +238,6 @@ class FusedSystem:
     def reset(self, n_replicas: int, span_ticks: int) -> None:
         """Every replica at x = 0 (the blocks' reset), spans of at most `span_ticks`."""
         S, H, rows = span_ticks, self._history, self._rows
-        self._n_replicas = n_replicas
         self._records = R = np.zeros((S + 1, self._record_rows, n_replicas))
         if self._constant:
             R[:, rows["e"].stop] = 1.0

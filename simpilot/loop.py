@@ -171,6 +171,7 @@ class Loop:
 
     def __init__(self, vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, signals: SignalMap, dt_s: float):
         self.vehicle, self.disturbance, self.pilot, self.signals, self.dt = vehicle, disturbance, pilot, signals, dt_s
+        self._check_every = max(1, int(round(1.0 / dt_s)))  # ticks a second: the checks' and `progress`'s period
         inputs = [s.name for s in vehicle.input_signals]
         bad = [c for c in pilot.controls if c not in inputs]
         if bad:
@@ -289,7 +290,7 @@ class Loop:
         u = np.zeros((n_replicas, n_inputs))
         held = u if self._drives_all else np.zeros((n_replicas, n_inputs))
         no_exogenous = np.zeros((n_replicas, 0))
-        check_every = max(1, int(round(1.0 / self.dt)))
+        check_every = self._check_every
         realtime = lateness is not None
         # the hot loop: bound methods and flags in locals
         disturbance_outputs, vehicle_outputs = disturbance.outputs, vehicle.outputs
@@ -345,7 +346,7 @@ class Loop:
         the run at a whole simulated second, else tick by tick with a stop ending it after the tick. Returns
         the ticks the sinks were given."""
         fused, vehicle, disturbance, pilot = self.fused, self.vehicle, self.disturbance, self.pilot
-        check_every = max(1, int(round(1.0 / self.dt)))
+        check_every = self._check_every
         span = fused.span_ticks(n_replicas, check_every)
         fused.reset(n_replicas, span)
         noises = pilot.noises if fused.noise_inputs else None
