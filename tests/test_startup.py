@@ -20,13 +20,20 @@ PARSER_DENIED = ("numpy", "scipy", "dask", "distributed", "pygame", "rerun", "ma
 RUN_DENIED = ("scipy.signal", "scipy.stats", "scipy.interpolate", "scipy.integrate", "dask", "distributed", "pygame",
               "rerun", "matplotlib", "mcap", "google.protobuf", "jsbsim", "simpilot.pilots.ocm",
               "simpilot.pilots.structural")
+#: what a structural prediction (and so `simpilot run` with that pilot, `hq`, `compare hess`) must not load
+STRUCTURAL_DENIED = ("scipy.signal", "scipy.stats", "scipy.interpolate", "scipy.integrate", "simpilot.comparisons")
 
 
-def loaded(code: str, names) -> list[str]:
-    probe = f"import sys; {code}; print('loaded:', *(n for n in {tuple(names)!r} if n in sys.modules))"
+def loaded(code: str, names, *then: tuple[str, tuple]) -> list[str] | list[list[str]]:
+    """The `names` in sys.modules after `code` runs in a fresh process; with `then`, (code, names) run after it in
+    the same process, one such list each."""
+    steps = ((code, names),) + then
+    probe = "import sys; " + "; ".join(f"{c}; print('loaded:', *(n for n in {tuple(n)!r} if n in sys.modules))"
+                                       for c, n in steps)
     out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True, text=True,
                          env=os.environ | {"PYTHONPATH": str(ROOT)}).stdout
-    return out.splitlines()[-1].split()[1:]
+    found = [line.split()[1:] for line in out.splitlines() if line.startswith("loaded:")]
+    return found if then else found[0]
 
 
 def test_the_parser_imports_nothing_heavy():
@@ -36,7 +43,9 @@ def test_the_parser_imports_nothing_heavy():
 def test_a_run_imports_only_what_it_uses():
     code = ("from simpilot.cli import main; "
             "assert main(['run', 'tasks/lab_ks_tracking.toml', '--duration', '1', '--no-log']) == 0")
-    assert loaded(f"import os; os.chdir({str(ROOT)!r}); {code}", RUN_DENIED) == []
+    structural = "assert main(['predict', 'tasks/lab_ks_tracking.toml', '--pilot', 'structural']) == 0"
+    assert loaded(f"import os; os.chdir({str(ROOT)!r}); {code}", RUN_DENIED,
+                  (structural, STRUCTURAL_DENIED)) == [[], []]
 
 
 def test_the_catalogue_names_what_the_registries_hold():

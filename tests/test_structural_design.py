@@ -11,7 +11,8 @@ from scipy import signal
 from simpilot.errors import ConfigError, NumericalError
 from simpilot.pilots.structural.block import StructuralAxesPilot, StructuralPilot
 from simpilot.pilots.structural.model import StructuralModel, critical_gains, frozen_system
-from simpilot.pilots.structural.prediction import averaged_prediction
+from simpilot.pilots.structural.prediction import (SWITCH_D_OMEGA, SWITCH_OMEGA_MAX, Convolution, SwitchProcess,
+                                                   averaged_prediction)
 from simpilot.pilots.structural.reading import read_cases
 from simpilot.pilots.structural.rule import (AxisPlant, DesignRule, SightRotation, axis_plant, design_axis,
                                             displaced_plants, element_plant, intersection, stable_gain_ranges)
@@ -185,6 +186,21 @@ def _held_switch_run(task, remnant: bool, n_replicas: int):
     make_loop(task, loop_pilot).run(n_replicas=n_replicas, seed=3, duration_s=task.run_in_s + task.measurement_s,
                                     sinks=(acc,))
     return mean_ci(acc.results()["error_deg"] ** 2), pred
+
+
+def test_the_switching_convolution_is_scipys_fftconvolve_bit_for_bit():
+    """The prediction's switching-remnant convolution on its own grid (a spectrum by the switch's kernel) and on odd
+    lengths: `scipy.signal.fftconvolve(..., mode="same")`'s numbers exactly, the kernel transformed once."""
+    rng = np.random.default_rng(3)
+    n_w = int(round(SWITCH_OMEGA_MAX / SWITCH_D_OMEGA))
+    kernel = SwitchProcess.of(0.3).spectrum(np.arange(-n_w, n_w + 1) * SWITCH_D_OMEGA)
+    spectra = [rng.random(2 * n_w), rng.random(2 * n_w)]
+    convolution = Convolution(2 * n_w, kernel)
+    for spectrum in spectra:  # one kernel, several signals
+        np.testing.assert_array_equal(convolution.same(spectrum), signal.fftconvolve(spectrum, kernel, mode="same"))
+    for n, k in ((10, 21), (11, 7), (100, 100), (7, 3)):
+        a, b = rng.standard_normal(n), rng.standard_normal(k)
+        np.testing.assert_array_equal(Convolution(n, b).same(a), signal.fftconvolve(a, b, mode="same"))
 
 
 def test_averaged_prediction_is_the_held_switch_loop_as_dt_goes_to_zero():

@@ -19,14 +19,13 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 from .. import executors
 from ..analysis import describing_function, gap_spectrum, interpolate_df
 from ..blocks import Stream
 from ..disturbances import ShapingFilter, SinesDesign, SumOfSines, design_sines
 from ..errors import SimulationError
-from ..linear.statespace import StateSpace
+from ..linear.statespace import StateSpace, realise
 from ..loop import Loop
 from ..pilots.structural.block import StructuralPilot
 from ..pilots.structural.model import (TOPOLOGIES, Y_M_FORMS, HessCase, StructuralAxis, StructuralModel,
@@ -78,7 +77,7 @@ def experiment(case: HessCase, exp: dict) -> Experiment:
     shaping = ShapingFilter(filt, 1.0, "disturbance")
     el = case.element
     if len(np.trim_zeros(el.den, "f")) > 1:
-        Ap, Bp, Cp, Dp = signal.tf2ss(el.gain * el.num, el.den)
+        Ap, Bp, Cp, Dp = realise(el.gain * el.num, el.den)
     else:
         Ap, Bp, Cp, Dp = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[el.gain * el.num[-1] / el.den[-1]]])
     element = StateSpace(Ap, Bp, Cp, Dp, np.zeros((Ap.shape[0], 0)), tuple(Signal(f"x{i}", "1") for i in range(Ap.shape[0])),

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import scipy.fft
 
 from ...closed_loop import FrequencyLoop
 from ...errors import NumericalError
@@ -197,6 +198,23 @@ SWITCH_D_OMEGA = 1e-3
 SWITCH_OMEGA_MAX = 40.0
 
 
+class Convolution:
+    """The convolution of signals of `length` with one `kernel`, in `mode="same"`: `scipy.signal.fftconvolve`'s
+    steps (real FFTs of next_fast_len(length + len(kernel) - 1), the centre of the full result), bit for bit (the
+    tests check that), with the kernel transformed once instead of at every call, and without importing
+    scipy.signal (0.9 s, scipy.stats with it)."""
+
+    def __init__(self, length: int, kernel: np.ndarray) -> None:
+        full = length + len(kernel) - 1
+        self._n = scipy.fft.next_fast_len(full, True)
+        self._kernel = scipy.fft.rfft(kernel, self._n)
+        start = (full - length) // 2
+        self._slice = slice(start, start + length)
+
+    def same(self, signal: np.ndarray) -> np.ndarray:
+        return scipy.fft.irfft(scipy.fft.rfft(signal, self._n) * self._kernel, self._n)[self._slice]
+
+
 def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, injection: bool = True,
                          d_omega: float = SWITCH_D_OMEGA, omega_max: float = SWITCH_OMEGA_MAX,
                          tol: float = 1e-9, max_iterations: int = 50) -> SwitchingPrediction:
@@ -204,8 +222,6 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
     remnant Phi_zw at each control (see the comment above `SwitchProcess`); the output remnant
     rho sigma_ed^2 / (K Y_de)^2 (1/T_3)^2 / (w^2 + (1/T_3)^2) scaled as flown. Raises NumericalError
     when the fixed point has no stationary solution (the iteration diverges)."""
-    from scipy.signal import fftconvolve  # scipy.signal is slow to import: only a structural prediction needs it
-
     displays = [a.axis.display for a in axes]
     ctrl = [plant.controls.index(a.axis.control) for a in axes]
     n_u, n_a = len(plant.controls), len(axes)
@@ -264,7 +280,7 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
         s = 1j * w
         Wmag.append(np.abs(p.K_edot * s * np.exp(-p.tau_1_s * s) - p.K_e) ** 2)
         Gmag.append(np.abs(np.exp(-p.tau_0_s * s) * m.inner(s)) ** 2)
-        Sz_kernel.append(a.switch.spectrum(offsets))
+        Sz_kernel.append(Convolution(2 * n_w, a.switch.spectrum(offsets)))
         if dist.sines is not None:
             Phi_w_lines.append((dist.sines.omega_rad_s, np.abs(lines[:, i]) ** 2 / 2 * np.abs(
                 p.K_edot * 1j * dist.sines.omega_rad_s * np.exp(-p.tau_1_s * 1j * dist.sines.omega_rad_s) - p.K_e) ** 2))
@@ -288,7 +304,7 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
             if P1[i] == 0:
                 continue
             Phi_w = np.concatenate([(Wmag[i] * Phi_e[:, i])[::-1], Wmag[i] * Phi_e[:, i]])
-            zw = fftconvolve(Phi_w, Sz_kernel[i], mode="same")[n_w:] * d_omega / (2 * np.pi)
+            zw = Sz_kernel[i].same(Phi_w)[n_w:] * d_omega / (2 * np.pi)
             if Phi_w_lines and constant:
                 spectrum = axes[i].switch.spectrum
                 for om, pw in zip(*Phi_w_lines[i]):  # R_w = pw cos(w_k tau): each line spread by Phi_z
