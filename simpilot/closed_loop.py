@@ -194,12 +194,11 @@ class FrequencyLoop:
         (n_omega, n_outputs, n_controls) and (n_omega, n_outputs, n_d); a transport delay tau exact,
         z = e^{-j omega tau} u (`plant.FrequencyModel`)."""
         f = self._f
-        n_u, n = f.B_u.shape[1], f.A.shape[0]
+        n_u = f.B_u.shape[1]
         w = np.asarray(omega, float)
-        s = 1j * w[:, None, None]
         lag = np.exp(-1j * w * f.delay_s)[:, None, None]
-        R = np.linalg.solve(s * np.eye(n) - f.A, np.concatenate([f.B_u + f.B_z * lag, np.broadcast_to(f.A_d, (len(w), *f.A_d.shape))], axis=2))
-        return f.C_v @ R[:, :, :n_u] + f.D_u + f.D_z * lag, f.C_v @ R[:, :, n_u:] + f.C_d
+        R = f.resolvent.apply(w, np.hstack([f.B_u, f.B_z, f.A_d]), f.C_v)  # C_v (jwI - A)^-1 [B_u, B_z, A_d]
+        return (R[:, :, :n_u] + R[:, :, n_u:2 * n_u] * lag + f.D_u + f.D_z * lag, R[:, :, 2 * n_u:] + f.C_d)
 
     def display_rows(self, names: Sequence[str]) -> list[int]:
         return self.plant.model.output_index(list(names))
@@ -234,20 +233,25 @@ class FrequencyLoop:
 
     def forcing_responses(self) -> list[tuple["Forcing", np.ndarray]]:
         """Each of the vehicle's forcings (`plant.Forcing`) with the complex amplitude of every signal's steady-state
-        response (outputs, then controls): per unit state forcing g at w, T_f = P_sf + P_su S Y P_ef with
-        P_sf = C_v (jwI - A)^-1 g (w = 0 taken at FORCING_DC_RAD_S: the vehicle may have free integrators)."""
+        response (outputs, then controls), per unit state forcing g at w (w = 0 taken at FORCING_DC_RAD_S: the vehicle
+        may have free integrators): the closed loop solved at w at once,
+        [jwI - A, -B(w); -Y C_e, I - Y D_e(w)] [x; u] = [g; 0], B(w) = B_u + B_z e^{-jw tau} (D likewise), s = C_v x +
+        D(w) u. Not through the open loop's (jwI - A)^-1, singular at the vehicle's undamped modes: a forcing at the
+        A-4's turn rate sits on its heading mode, and P_sf + P_su S Y P_ef there cancels huge terms."""
         f = self._f
         n_u, n = f.B_u.shape[1], f.A.shape[0]
         out = []
         for forcing in self.plant.vehicle.forcing:
             w = max(forcing.omega_rad_s, FORCING_DC_RAD_S)
-            g = np.zeros(n, complex)
-            g[:len(forcing.amplitude)] = forcing.amplitude
-            Pyu, _ = self.plant_response(np.array([w]))
-            Pyf = f.C_v @ np.linalg.solve(1j * w * np.eye(n) - f.A, g)
+            lag = np.exp(-1j * w * f.delay_s)
+            B, D = f.B_u + f.B_z * lag, f.D_u + f.D_z * lag
             Y = self.Y(np.array([w]))[0]
-            u = np.linalg.solve(np.eye(n_u) - Y @ Pyu[0][self._disp], Y @ Pyf[self._disp])
-            out.append((forcing, np.concatenate([Pyf + Pyu[0] @ u, u])))
+            loop = np.block([[1j * w * np.eye(n) - f.A, -B], [-Y @ f.C_v[self._disp], np.eye(n_u) - Y @ D[self._disp]]])
+            g = np.zeros(n + n_u, complex)
+            g[:len(forcing.amplitude)] = forcing.amplitude
+            x_u = np.linalg.solve(loop, g)
+            x, u = x_u[:n], x_u[n:]
+            out.append((forcing, np.concatenate([f.C_v @ x + D @ u, u])))
         return out
 
     def forcing_mean_squares(self) -> np.ndarray:

@@ -37,6 +37,7 @@ Predictions add its exact steady-state response through the pilot's loop
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -45,6 +46,7 @@ from .disturbances.shaping_filter import DisturbanceModel
 from .disturbances.sines import SinesDesign
 from .errors import ConfigError
 from .linear.discrete import DiscreteSystem
+from .linear.resolvent import Resolvent
 from .linear.statespace import StateSpace, whole_ticks, zoh
 from .signals import Signal, SignalMap
 
@@ -156,6 +158,11 @@ class FrequencyModel:
     D_u: np.ndarray
     D_z: np.ndarray
     delay_s: float
+
+    @cached_property
+    def resolvent(self) -> Resolvent:
+        """(j omega I - A)^-1 at any frequencies, A's Schur form computed once (`linear.resolvent`)."""
+        return Resolvent(self.A)
 
 
 @dataclass(frozen=True)

@@ -315,6 +315,25 @@ def test_nonlinear_gap_rows():
     assert mu.linearised == pytest.approx(mu.nonlinear, rel=0.1)
 
 
+def test_the_forcing_at_the_undamped_heading_mode_is_the_linearised_aircrafts_steady_state():
+    """The rotating earth forces the A-4's design model at its turn rate, on its undamped heading mode (poles
+    +-j 0.134 rad/s): the open loop's (jwI - A)^-1 is singular there (condition 2e18), so the prediction's
+    forcing part solves the closed loop at once. It is what the design model flown as a linear vehicle does with
+    the reticle still, the crossover pilot adding no remnant (the window's RMS of the line, within a few %)."""
+    from simpilot.comparisons.nonlinear_gap import STILL, _fly
+    from simpilot.prediction import forcing_mean_squares
+    from simpilot.task import load_task
+
+    still = load_task(TASK, "filtered_noise", overrides={"disturbance.intensity": STILL})
+    omega = [f.omega_rad_s for f in still.plant.vehicle.forcing]
+    assert np.min(np.abs(np.abs(np.linalg.eigvals(still.plant.frequency_model.A).imag) - max(omega))) < 1e-9
+    pilot = still.make_pilot("crossover")
+    predicted = forcing_mean_squares(still.plant, pilot.displays, pilot.describing_function)
+    flown, _ = _fly(still, pilot, 1, 0, linearised=True)
+    assert flown["lambda_deg"][0] == pytest.approx(np.sqrt(predicted["lambda_deg"]), rel=0.03)
+    assert flown["mu_error_deg"][0] == pytest.approx(np.sqrt(predicted["mu_error_deg"]), rel=0.1)
+
+
 def test_run_warns_when_far_from_its_pilots_prediction(capsys):
     """The OCM with motor noise of the control variances leaves the A-4's lateral loop inert: the rotating earth
     drives lambda to many times its prediction over the task's window (at the baseline the scores stay within

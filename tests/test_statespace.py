@@ -6,6 +6,7 @@ from scipy import signal
 
 from simpilot.errors import ConfigError, NumericalError
 from simpilot.linear.discrete import DiscreteSystem, discrete_lyapunov, feedback, growth_rate
+from simpilot.linear.resolvent import Resolvent
 from simpilot.linear.statespace import noise_covariance, realise, stationary_covariance, zoh
 
 H = 0.01
@@ -143,3 +144,20 @@ def test_realise_is_scipys_controller_canonical_form():
         for num, den in cases:
             for x, y in zip(tf2ss(num, den), realise(num, den)):
                 assert x.shape == y.shape and np.array_equal(x, y), (num, den)
+
+
+def test_the_resolvent_is_the_solve_it_replaces():
+    """`Resolvent` (complex Schur form, one back substitution per frequency) gives C (jwI - A)^-1 B as a solve
+    does, away from A's eigenvalues; an eigenvalue on the grid is refused as a singular solve is."""
+    rng = np.random.default_rng(5)
+    w = np.concatenate([np.logspace(-3, 3, 200), [0.0]])
+    for n, m in ((1, 1), (6, 3), (14, 6)):
+        A = rng.standard_normal((n, n)) - 2.0 * np.eye(n)
+        B, C = rng.standard_normal((n, m)), rng.standard_normal((4, n))
+        solved = np.linalg.solve(1j * w[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (len(w), n, m)))
+        np.testing.assert_allclose(Resolvent(A).apply(w, B), solved, rtol=1e-11, atol=1e-14 * np.abs(solved).max())
+        np.testing.assert_allclose(Resolvent(A).apply(w, B, C), C @ solved, rtol=1e-11,
+                                   atol=1e-14 * np.abs(C @ solved).max())
+    assert Resolvent(np.zeros((0, 0))).apply(w, np.zeros((0, 2)), np.zeros((3, 0))).shape == (len(w), 3, 2)
+    with pytest.raises(np.linalg.LinAlgError):
+        Resolvent(np.array([[0.0, 1.0], [0.0, -1.0]])).apply(np.array([1.0, 0.0]), np.eye(2))  # an integrator at w = 0
