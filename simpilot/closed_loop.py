@@ -152,14 +152,13 @@ def element_response(plant: DesignPlant, display: str, control: str) -> Callable
     element, up to the sign of the error's definition)."""
     f = plant.frequency_model
     row, col = plant.model.output_index([display])[0], plant.controls.index(control)
-    b_u, b_z, c = f.B_u[:, col], f.B_z[:, col], f.C_v[row]
-    I = np.eye(f.A.shape[0])
+    b, c = np.column_stack([f.B_u[:, col], f.B_z[:, col]]), f.C_v[row:row + 1]
 
     def response(w: np.ndarray) -> np.ndarray:  # one column of `FrequencyLoop.plant_response`'s P_yu
         w = np.atleast_1d(np.asarray(w, float))
         lag = np.exp(-1j * w * f.delay_s)
-        x = np.linalg.solve(1j * w[:, None, None] * I - f.A, (b_u + b_z * lag[:, None])[:, :, None])[:, :, 0]
-        return x @ c + f.D_u[row, col] + f.D_z[row, col] * lag
+        x = f.resolvent.apply(w, b, c)[:, 0]  # c (jwI - A)^-1 [b_u, b_z]
+        return x[:, 0] + x[:, 1] * lag + f.D_u[row, col] + f.D_z[row, col] * lag
     return response
 
 

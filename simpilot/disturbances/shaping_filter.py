@@ -18,6 +18,7 @@ import scipy.linalg
 from scipy import optimize
 
 from ..errors import ConfigError
+from ..linear.resolvent import Resolvent
 from ..linear.statespace import StateSpace, noise_covariance, stationary_covariance
 
 if TYPE_CHECKING:
@@ -92,11 +93,16 @@ class ShapingFilter:
     def c(self) -> np.ndarray:
         return self.model.C[self.model.output_index([self.output])[0]]
 
+    @cached_property
+    def _resolvent(self) -> Resolvent:
+        return Resolvent(self.A)
+
     def state_responses(self, omega_rad_s: float | np.ndarray) -> np.ndarray:
         """(j omega I - A)^-1 E: the state response to a unit complex exponential at each noise input,
         (n, k) for one frequency, (n_omega, n, k) for an array of them."""
-        M = 1j * np.asarray(omega_rad_s, float)[..., None, None] * np.eye(self.A.shape[0]) - self.A
-        return np.linalg.solve(M, np.broadcast_to(self.E, (*M.shape[:-1], self.E.shape[1])))
+        omega = np.asarray(omega_rad_s, float)
+        out = self._resolvent.apply(omega.ravel(), self.E)
+        return out.reshape(*omega.shape, *out.shape[1:])
 
     def state_response(self, omega_rad_s: float | np.ndarray) -> np.ndarray:
         """The state response of a one-input filter, (n,) or (n_omega, n) (sines stand in for one noise)."""
