@@ -11,7 +11,7 @@ which the locus crosses: ds/dK = -G / (K G'(z) z dt), into the region when Re ds
 Re(conj(s) ds/dK) > 0 on the circle. A crossing at a complex z moves a conjugate pair; at z = e^{sigma dt}
 and z = -1, where G is real for every real loop, a single real pole.
 
-G comes from the eigenvalues of M0 and M(kappa) (`Resolvent`) on a contour grid refined until G's phase
+G comes from the eigenvalues of M0 and M(kappa) (`LoopTransfer`) on a contour grid refined until G's phase
 turns by at most pi/4 between neighbours, so that every passage of G through the positive real axis lies
 between two samples; each is then solved to rounding by regula falsi (the Illinois variant) on Im G. Every
 other interval the count finds stable is checked by the eigenvalues at one gain inside it. After these
@@ -44,7 +44,7 @@ def rank_one(dM: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, v
 
 
-class Resolvent:
+class LoopTransfer:
     """G(z) = v' (zI - M0)^-1 u and G'(z) on arrays of z from the poles lambda of M0 and mu of M0 + kappa u v':
     1 - kappa G(z) = prod (z - mu_i) / (z - lambda_i) (the determinant identity above), so that
     G' = -(1 - kappa G) sum (1/(z - mu_i) - 1/(z - lambda_i)) / kappa. Computed eigenvalues are exact for a
@@ -94,7 +94,7 @@ class Contour:
         return np.exp(self.s(t) * self.dt)
 
 
-def _samples(G: Resolvent, contour: Contour, n_states: int) -> tuple[np.ndarray, np.ndarray]:
+def _samples(G: LoopTransfer, contour: Contour, n_states: int) -> tuple[np.ndarray, np.ndarray]:
     """Contour parameters (the circle's ends among them) and G there, refined until G's phase turns by at most
     PHASE_STEP between neighbours, measured both by its change and by |G'/G| |dz| at either end (a pole or zero
     of G close to the contour between two samples turns it fast there however little its net change), or the
@@ -117,7 +117,7 @@ def _samples(G: Resolvent, contour: Contour, n_states: int) -> tuple[np.ndarray,
             g, dg = np.insert(g, coarse + 1, g_mid), np.insert(dg, coarse + 1, dg_mid)
 
 
-def _positive_real_passages(G: Resolvent, contour: Contour, t: np.ndarray, g: np.ndarray) -> np.ndarray:
+def _positive_real_passages(G: LoopTransfer, contour: Contour, t: np.ndarray, g: np.ndarray) -> np.ndarray:
     """The contour parameters strictly inside (0, 1) where G crosses the positive real axis, each solved
     from its bracket of samples by the Illinois method on Im G (at the contour's ends z is real, and so is G:
     its rounding there is no crossing)."""
@@ -141,7 +141,7 @@ def _positive_real_passages(G: Resolvent, contour: Contour, t: np.ndarray, g: np
     return 0.5 * (a + b)
 
 
-def boundary_gains(G: Resolvent, dt: float, slowest_rad_s: float, n_states: int) -> tuple[np.ndarray, np.ndarray]:
+def boundary_gains(G: LoopTransfer, dt: float, slowest_rad_s: float, n_states: int) -> tuple[np.ndarray, np.ndarray]:
     """The gains K > 0 at which poles of M0 + K u v' cross the boundary, and the signed number of poles
     each brings into the counted region (+-2 for a conjugate pair, +-1 for a real pole)."""
     contour = Contour(dt, slowest_rad_s)
@@ -176,7 +176,7 @@ class GainStability:
         lo, hi = bounds
         u, v = rank_one(dM)
         kappa = np.sqrt(lo * hi)
-        G = Resolvent(M0, u, v, kappa)
+        G = LoopTransfer(M0, u, v, kappa)
         K, step = boundary_gains(G, dt, slowest_rad_s, M0.shape[0])
         order = np.argsort(K)
         K, step = K[order], step[order]
