@@ -4,7 +4,10 @@ A is brought to its complex Schur form A = Z T Z^H once; at each frequency (j om
 so C (j omega I - A)^-1 B = (C Z) (j omega I - T)^-1 (Z^H B) takes one back substitution, O(n^2) per column,
 instead of an LU factorisation, O(n^3), and no (n_omega, n, n) array (Laub, "Efficient multivariable frequency
 response computations", IEEE Trans. Automatic Control 26(2), 1981, with the Hessenberg form; a triangular
-solve is backward stable, as the factorisation it replaces).
+solve is backward stable, as the factorisation it replaces). Near an eigenvalue of A on or close to the axis the
+response itself is ill-conditioned, whichever solve: where a quantity is the closed loop's at such a frequency
+(a vehicle's forcing at its undamped mode, `closed_loop.FrequencyLoop.forcing_responses`), the closed loop is
+solved there instead.
 """
 
 from __future__ import annotations

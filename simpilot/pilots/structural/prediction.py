@@ -272,7 +272,7 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
         lines = np.einsum("fsd,fd->fs", Ts[:, disp], dist.state_amplitudes) * gains
     shapes = np.stack([rho_shape[:, j] for j in ctrl], axis=1)
     shape_u = np.stack([np.interp(w, loop.omega, shapes[:, i]) for i in range(n_a)], axis=1)
-    Wmag, Gmag, Sz_kernel = [], [], []
+    Wmag, Gmag, Sz_convolution = [], [], []
     n_w = len(w)
     offsets = np.arange(-n_w, n_w + 1) * d_omega  # kernel at whole steps: 'same' keeps the +-(k + 1/2) grid
     for i, a in enumerate(axes):
@@ -280,7 +280,7 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
         s = 1j * w
         Wmag.append(np.abs(p.K_edot * s * np.exp(-p.tau_1_s * s) - p.K_e) ** 2)
         Gmag.append(np.abs(np.exp(-p.tau_0_s * s) * m.inner(s)) ** 2)
-        Sz_kernel.append(Convolution(2 * n_w, a.switch.spectrum(offsets)))
+        Sz_convolution.append(Convolution(2 * n_w, a.switch.spectrum(offsets)))
         if dist.sines is not None:
             Phi_w_lines.append((dist.sines.omega_rad_s, np.abs(lines[:, i]) ** 2 / 2 * np.abs(
                 p.K_edot * 1j * dist.sines.omega_rad_s * np.exp(-p.tau_1_s * 1j * dist.sines.omega_rad_s) - p.K_e) ** 2))
@@ -304,7 +304,7 @@ def switching_prediction(plant: DesignPlant, axes: list[SwitchedAxis], *, inject
             if P1[i] == 0:
                 continue
             Phi_w = np.concatenate([(Wmag[i] * Phi_e[:, i])[::-1], Wmag[i] * Phi_e[:, i]])
-            zw = Sz_kernel[i].same(Phi_w)[n_w:] * d_omega / (2 * np.pi)
+            zw = Sz_convolution[i].same(Phi_w)[n_w:] * d_omega / (2 * np.pi)
             if Phi_w_lines and constant:
                 spectrum = axes[i].switch.spectrum
                 for om, pw in zip(*Phi_w_lines[i]):  # R_w = pw cos(w_k tau): each line spread by Phi_z
