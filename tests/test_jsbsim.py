@@ -315,19 +315,55 @@ def test_nonlinear_gap_rows():
     assert mu.linearised == pytest.approx(mu.nonlinear, rel=0.1)
 
 
-def test_the_forcing_at_the_undamped_heading_mode_is_the_linearised_aircrafts_steady_state():
+def _closed_loop_50_digits(f, Y, displays, w: float, g: np.ndarray) -> list:
+    """[signals; controls] of [jwI - A, -B(w); -Y C_e, I - Y D_e(w)] [x; u] = [g; 0] solved in 50-digit arithmetic."""
+    import mpmath as mp
+
+    with mp.workdps(50):
+        n, n_u = f.A.shape[0], f.B_u.shape[1]
+        lag = mp.exp(-1j * mp.mpf(w) * f.delay_s)
+        B, D = mp.matrix(f.B_u.tolist()) + mp.matrix(f.B_z.tolist()) * lag, mp.matrix(f.D_u.tolist()) + mp.matrix(f.D_z.tolist()) * lag
+        C, Ym = mp.matrix(f.C_v.tolist()), mp.matrix(Y.tolist())
+        K = mp.zeros(n + n_u, n + n_u)
+        YC = Ym * mp.matrix([[C[i, j] for j in range(n)] for i in displays])
+        YD = Ym * mp.matrix([[D[i, j] for j in range(n_u)] for i in displays])
+        for i in range(n):
+            for j in range(n):
+                K[i, j] = (1j * mp.mpf(w) if i == j else 0) - f.A[i, j]
+            for j in range(n_u):
+                K[i, n + j] = -B[i, j]
+        for i in range(n_u):
+            for j in range(n):
+                K[n + i, j] = -YC[i, j]
+            for j in range(n_u):
+                K[n + i, n + j] = (1 if i == j else 0) - YD[i, j]
+        sol = mp.lu_solve(K, mp.matrix([complex(z) for z in g] + [0] * (n + n_u - len(g))))
+        x, u = mp.matrix([sol[i] for i in range(n)]), mp.matrix([sol[n + i] for i in range(n_u)])
+        s = C * x + D * u
+        return [complex(s[i]) for i in range(s.rows)] + [complex(u[i]) for i in range(n_u)]
+
+
+def test_the_forcing_at_the_undamped_heading_mode_is_the_closed_loops_steady_state():
     """The rotating earth forces the A-4's design model at its turn rate, on its undamped heading mode (poles
-    +-j 0.134 rad/s): the open loop's (jwI - A)^-1 is singular there (condition 2e18), so the prediction's
-    forcing part solves the closed loop at once. It is what the design model flown as a linear vehicle does with
-    the reticle still, the crossover pilot adding no remnant (the window's RMS of the line, within a few %)."""
+    +-j 0.134 rad/s, where the open loop's (jwI - A)^-1 has condition 2e18), and at 0 with its free integrators.
+    The prediction's forcing part is the closed loop's steady state to rounding (a 50-digit solve of the same
+    equations: through the open loop it was off by up to 2e-3), and what the design model flown as a linear
+    vehicle does with the reticle still, the crossover pilot adding no remnant (the window's RMS of the line)."""
+    from simpilot.closed_loop import FORCING_DC_RAD_S, FrequencyLoop
     from simpilot.comparisons.nonlinear_gap import STILL, _fly
     from simpilot.prediction import forcing_mean_squares
     from simpilot.task import load_task
 
     still = load_task(TASK, "filtered_noise", overrides={"disturbance.intensity": STILL})
-    omega = [f.omega_rad_s for f in still.plant.vehicle.forcing]
-    assert np.min(np.abs(np.abs(np.linalg.eigvals(still.plant.frequency_model.A).imag) - max(omega))) < 1e-9
+    f = still.plant.frequency_model
+    omega = [forcing.omega_rad_s for forcing in still.plant.vehicle.forcing]
+    assert np.min(np.abs(np.abs(np.linalg.eigvals(f.A).imag) - max(omega))) < 1e-9
     pilot = still.make_pilot("crossover")
+    loop = FrequencyLoop(still.plant, pilot.displays, pilot.describing_function)
+    for forcing, response in loop.forcing_responses():
+        w = max(forcing.omega_rad_s, FORCING_DC_RAD_S)
+        exact = _closed_loop_50_digits(f, pilot.describing_function(np.array([w]))[0], loop._disp, w, forcing.amplitude)
+        np.testing.assert_allclose(response, exact, rtol=1e-11, atol=1e-13 * np.max(np.abs(exact)))
     predicted = forcing_mean_squares(still.plant, pilot.displays, pilot.describing_function)
     flown, _ = _fly(still, pilot, 1, 0, linearised=True)
     assert flown["lambda_deg"][0] == pytest.approx(np.sqrt(predicted["lambda_deg"]), rel=0.03)
