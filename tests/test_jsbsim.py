@@ -322,7 +322,8 @@ def _closed_loop_50_digits(f, Y, displays, w: float, g: np.ndarray) -> list:
     with mp.workdps(50):
         n, n_u = f.A.shape[0], f.B_u.shape[1]
         lag = mp.exp(-1j * mp.mpf(w) * f.delay_s)
-        B, D = mp.matrix(f.B_u.tolist()) + mp.matrix(f.B_z.tolist()) * lag, mp.matrix(f.D_u.tolist()) + mp.matrix(f.D_z.tolist()) * lag
+        B = mp.matrix(f.B_u.tolist()) + mp.matrix(f.B_z.tolist()) * lag
+        D = mp.matrix(f.D_u.tolist()) + mp.matrix(f.D_z.tolist()) * lag
         C, Ym = mp.matrix(f.C_v.tolist()), mp.matrix(Y.tolist())
         K = mp.zeros(n + n_u, n + n_u)
         YC = Ym * mp.matrix([[C[i, j] for j in range(n)] for i in displays])
@@ -362,7 +363,8 @@ def test_the_forcing_at_the_undamped_heading_mode_is_the_closed_loops_steady_sta
     loop = FrequencyLoop(still.plant, pilot.displays, pilot.describing_function)
     for forcing, response in loop.forcing_responses():
         w = max(forcing.omega_rad_s, FORCING_DC_RAD_S)
-        exact = _closed_loop_50_digits(f, pilot.describing_function(np.array([w]))[0], loop._disp, w, forcing.amplitude)
+        Y = pilot.describing_function(np.array([w]))[0]
+        exact = _closed_loop_50_digits(f, Y, loop.display_rows(pilot.displays), w, forcing.amplitude)
         np.testing.assert_allclose(response, exact, rtol=1e-11, atol=1e-13 * np.max(np.abs(exact)))
     predicted = forcing_mean_squares(still.plant, pilot.displays, pilot.describing_function)
     flown, _ = _fly(still, pilot, 1, 0, linearised=True)
