@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..blocks import Needs
-from ..config import Section
 from ..closed_loop import FrequencyLoop
+from ..config import Section
 from ..decomposition import SpectralModel
 from ..linear.discrete import DiscreteSystem
 from ..plant import DesignPlant
