@@ -30,8 +30,10 @@ the numbers agree to rounding. In a large batch the tiles' zeros cost more than 
 
 from __future__ import annotations
 
+import sys
+import threading
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -40,18 +42,11 @@ from .blocks import Disturbance, Pilot, Vehicle, VehicleSystem
 from .linear.discrete import DiscreteSystem, feedback
 from .signals import Plan
 
-#: what a fused tick may spend beyond its products' entries, in multiply-adds (its tiles' zeros, `CALL_MACS` per call)
-#: in place of the generic loop's ~25 calls per tick (~1.5 us each): beyond, the generic loop's block-by-block products
-#: are the faster. Measured here (2 shared cores, +-20 %), M dense: the F-14 crossover (253 zeros per replica) fused 10x
-#: faster at 1 replica, 1.3x at 1,000, 0.9x at 2,000; the F-14 OCM (1,835) 3x at 1, 1.1x at 100, 0.7-1x at 1,000;
-#: the hover's OCM (11,196) 3.6x at 1, 1.7x at 30, 1.1x at 100, 0.7x at 300. Over its tiles: the F-14 crossover 1.2x at
-#: 1,000, 1.0x at 1,500, 0.9x at 2,000 (fused to 1,500); the F-14 OCM 1.1x at 100, 0.9x at 300, 0.8x at 1,000 (fused
-#: to 300); the hover's condition 12 OCM (18,464 zeros dense, 3,644 in its tiles at 50) 1.4x at 35, 1.2x at 50, 1.2x at
-#: 100 (fused to 35: the rule is conservative for a generic loop as slow as the hover OCM's, 82 us per tick at 1 replica)
-ZEROS_PER_TICK = 400_000
-#: a call's cost in multiply-adds (~1.5 us), and what reading or writing a value of a tile's operand or result costs
-#: beside its products (a tile of few rows reads its columns for few products; an added run writes its rows twice)
-CALL_MACS, TOUCH_MACS = ZEROS_PER_TICK // 25, 4
+#: a Python call of the generic loop's tick in multiply-adds (~1.5 us: the call and its few replicas' work), what a
+#: fused tick may spend on its tiles' zeros and its own calls in place of each (`FusedSystem.pays`); and what reading
+#: or writing a value of a tile's operand or result costs beside its products (a tile of few rows reads its columns
+#: for few products; an added run writes its rows twice)
+CALL_MACS, TOUCH_MACS = 16_000, 4
 #: the most rows a tile groups (the tiling's cost grows with it; the filter of the hover's vestibular OCM: 80 rows)
 GROUP_ROWS = 80
 #: the most bytes of a span's records (every tick's [c; e; n; s; signals]): few enough to stay in cache
@@ -90,6 +85,42 @@ def fuse(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Pla
     closed = feedback(plant, P, n_fed=m, n_seen=len(pilot.displays))
     return FusedSystem(closed, plant.n_states, vs.system.n_states, n_disturbance, constant, P.noise_inputs,
                        (len(pilot.displays), maps[1][0].shape[0], m), offsets)
+
+
+def calls_per_tick(run: Callable[[int], object]) -> int:
+    """The Python calls that one more tick of `run(n_ticks)` (the generic loop's, from a reset) makes: `run(2)`'s less
+    `run(1)`'s, after a `run(1)` that warms the blocks up, counted by a profile hook in a thread of their own (a
+    profiler or tracer of the caller's stays as it is). A count of the loop's per-tick work that does not depend on
+    the machine's speed or load, so that whether a run is fused, and so its rounding, is the same wherever and
+    whenever it runs (`FusedSystem.pays`)."""
+    counts: list[int] = []
+    failure: list[BaseException] = []
+
+    def count() -> None:
+        try:
+            run(1)
+            for n_ticks in (1, 2):
+                calls = [0]
+
+                def hook(frame, event, arg, calls=calls):
+                    if event == "call":
+                        calls[0] += 1
+
+                sys.setprofile(hook)
+                try:
+                    run(n_ticks)
+                finally:
+                    sys.setprofile(None)
+                counts.append(calls[0])
+        except BaseException as exc:  # raised again in the caller's thread
+            failure.append(exc)
+
+    thread = threading.Thread(target=count, name="simpilot-calls-per-tick")
+    thread.start()
+    thread.join()
+    if failure:
+        raise failure[0]
+    return counts[1] - counts[0]
 
 
 def _plant(vs: VehicleSystem, to_inputs: np.ndarray, to_exogenous: np.ndarray, maps, offsets: np.ndarray):
@@ -224,12 +255,20 @@ class FusedSystem:
         return ([self.step_matrix[rows, cols] for rows, cols, _ in self.tiles(n_replicas)]
                 + [line.Q for line in self._lines if line.Q is not None])
 
-    def pays(self, n_replicas: int) -> bool:
-        """Whether n_replicas are faster fused: the zeros its products multiply, n_replicas times, with CALL_MACS per
-        call beyond the first (a product, or the addition of a run's result), within ZEROS_PER_TICK."""
+    def pays(self, n_replicas: int, generic_calls: int) -> bool:
+        """Whether n_replicas are faster fused than by the generic loop, whose tick makes `generic_calls` Python calls
+        (`calls_per_tick`): the zeros its products multiply, n_replicas times, with CALL_MACS per call beyond the first
+        (a product, or the addition of a run's result), within CALL_MACS per generic call. Measured here (2 shared
+        cores, +-20 %), generic / fused time per tick, the generic calls in brackets: the F-14 crossover (22) 6x at 1
+        replica, 3x at 100, 1.17x at 1,000, 0.95x at 2,000 (fused to 1,684); the F-14 OCM (30) 2.6x at 1, 1.3x at 100,
+        0.99x at 300, 0.91x at 1,000 (fused to 536); the hover's OCM in condition 1 (28) 2.3x at 1, 1.25x at 50, 1.03x
+        at 100, 0.79x at 300 (fused to 105), in condition 12 (46) 2.6x at 1, 1.4x at 50, 1.19x at 100, 0.95x at 300
+        (fused to 167), with the vestibular model (46) 2.6x at 1, 1.3x at 50, 1.09x at 100, 0.96x at 300 (fused to 82),
+        condition 12 under the sines (62) 3.3x at 1, 1.7x at 50, 1.3x at 100, 0.97x at 300 (fused to 268)."""
         tiles, products = self.tiles(n_replicas), self.products(n_replicas)
         calls = len(products) + sum(added for _, _, added in tiles) - 1
-        return n_replicas * sum(A.size - np.count_nonzero(A) for A in products) + calls * CALL_MACS <= ZEROS_PER_TICK
+        zeros = n_replicas * sum(A.size - np.count_nonzero(A) for A in products)
+        return zeros + calls * CALL_MACS <= generic_calls * CALL_MACS
 
     def flops_per_tick(self, n_replicas: int) -> int:
         """2 rows cols n_replicas for each of the tick's `products` (a span's other work is not counted)."""

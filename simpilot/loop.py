@@ -52,7 +52,7 @@ import numpy as np
 from . import noise
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
 from .errors import ConfigError, SimulationError
-from .fused import FusedSystem, fuse
+from .fused import FusedSystem, calls_per_tick, fuse
 from .signals import SignalMap, column_index
 
 #: the signals that end a run at a tick boundary instead of killing it
@@ -189,6 +189,7 @@ class Loop:
         #: the fused system the last run stepped (`fused`), or None when it ran tick by tick
         self.fused: FusedSystem | None = None
         self._fusions: dict[tuple, FusedSystem | None] = {}
+        self._generic_calls: dict[tuple, int] = {}  # the Python calls of a generic tick (`fused.calls_per_tick`)
 
     def request_stop(self, signum: int | None = None) -> None:
         """Ask the loop to end after the current tick, a fused run at the next whole simulated second (what
@@ -256,7 +257,10 @@ class Loop:
             self._fusions[key] = fuse(vehicle, disturbance, pilot, displays_plan, sinks_plan,
                                       tuple(s.name for s in vehicle.input_signals), n_disturbance, exogenous, self.dt)
         fusion = None if realtime else self._fusions[key]
-        self.fused = fusion if fusion is not None and fusion.pays(n_replicas) else None
+        if fusion is not None and key not in self._generic_calls:
+            self._generic_calls[key] = calls_per_tick(
+                lambda n: self._counted_ticks(n, displays_plan, sinks_plan, sink_names, exogenous))
+        self.fused = fusion if fusion is not None and fusion.pays(n_replicas, self._generic_calls[key]) else None
         # the first two children are the disturbance's and the pilot's streams of earlier versions
         rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(_unspawned(seed)).spawn(3)
         lateness = np.zeros(n_ticks) if realtime else None
@@ -281,6 +285,14 @@ class Loop:
         timing = Timing(self.dt, lateness[:k], scheduling) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
         return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else stopped_by)
+
+    def _counted_ticks(self, n_ticks, displays_plan, sinks_plan, sink_names, exogenous) -> None:
+        """n_ticks of the generic loop at one replica from the blocks reset by a generator of its own, no sink fed: what
+        `fused.calls_per_tick` counts (the run proper resets the blocks again)."""
+        rng = np.random.default_rng(0)
+        for block in (self.vehicle, self.disturbance, self.pilot):
+            block.reset(rng, 1)
+        self._ticks(n_ticks, 1, displays_plan, sinks_plan, sink_names, exogenous, [], None, None)
 
     def _ticks(self, n_ticks, n_replicas, displays_plan, sinks_plan, sink_names, exogenous, records, progress,
                lateness) -> int:

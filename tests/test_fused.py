@@ -2,13 +2,16 @@
 signals and scores to rounding from the same random draws, is checked for divergence and reports progress as the
 generic loop does, stops at a whole simulated second, and anything not linear takes the generic loop."""
 
+import cProfile
+import pstats
+
 import numpy as np
 import pytest
 
 import simpilot.loop
 from simpilot import noise
 from simpilot.errors import SimulationError
-from simpilot.fused import FusedSystem
+from simpilot.fused import FusedSystem, calls_per_tick
 from simpilot.noise import NoiseSource
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
@@ -95,7 +98,7 @@ def test_a_hover_batch_over_m_s_tiles_is_the_generic_loop_to_rounding(monkeypatc
     """The hover's OCM at 50 replicas: M multiplied over its tiles (a run added to its rows among them), every tile's
     rows and columns within M and each entry of M in one tile, and the run the generic loop's to 1e-12."""
     hover, n = load_task(HOVER), 50
-    monkeypatch.setattr(FusedSystem, "pays", lambda self, n_replicas: True)  # whether it pays is not the point here
+    monkeypatch.setattr(FusedSystem, "pays", lambda self, n_replicas, generic_calls: True)  # not the point here
     loop, result, signals, scores = flown(hover, "ocm", n, duration=1.0)
     monkeypatch.undo()
     M, tiles = loop.fused.step_matrix, loop.fused.tiles(n)
@@ -138,10 +141,52 @@ def test_what_is_not_linear_takes_the_generic_loop(task):
     loop.run(n_replicas=1, seed=0, duration_s=0.05, realtime=True)
     assert loop.fused is None
     scores = ScoreAccumulator(task.scores, task.signals, 0)
-    loop.run(n_replicas=1, seed=0, duration_s=0.1, sinks=(scores,))
-    assert loop.fused is not None and loop.fused.pays(1000) and not loop.fused.pays(2000)
+    loop.run(n_replicas=1000, seed=0, duration_s=0.05, sinks=(scores,))
+    assert loop.fused is not None
     loop.run(n_replicas=2000, seed=0, duration_s=0.05, sinks=(scores,))
     assert loop.fused is None
+
+
+def test_the_generic_ticks_calls_are_counted_and_decide_where_fusing_pays(task):
+    """`calls_per_tick` counts one more tick's Python calls, whatever the host's speed, under a profiler of the
+    caller's too (cProfile's, which sys.setprofile could not restore), and raises what the run raises; a generic loop
+    of more calls per tick is worth fusing to larger batches."""
+    def work():
+        return None
+
+    def ticks(n_ticks):
+        for _ in range(3 * n_ticks):
+            work()
+
+    profiler = cProfile.Profile()
+    with profiler:
+        assert calls_per_tick(ticks) == 3
+        work()  # the caller's profiler still sees its thread
+    assert any(name == "work" for (_, _, name) in pstats.Stats(profiler).stats)
+
+    def failing(n_ticks):
+        raise SimulationError("diverged")
+
+    with pytest.raises(SimulationError, match="diverged"):
+        calls_per_tick(failing)
+    loop = make_loop(task, "crossover")
+    loop.run(n_replicas=1, seed=0, duration_s=0.05, sinks=(ScoreAccumulator(task.scores, task.signals, 0),))
+    (calls,) = loop._generic_calls.values()
+    assert 10 < calls < 60  # the F-14 crossover's loop: about 22
+    assert loop.fused.pays(1000, calls) and not loop.fused.pays(2000, calls) and loop.fused.pays(2000, 2 * calls)
+
+
+def test_the_hover_comparisons_batches_are_fused():
+    """Seed 001's condition 12 (platform motion, the longer delay) in its Monte Carlo chunks of 50: its generic tick
+    makes about twice the F-14 crossover's calls, and it is fused (measured 1.4x faster there), but not at 300
+    (measured 0.95x)."""
+    hover = load_task(HOVER, "filtered_noise", "c12_moving_platform_delay")
+    loop = make_loop(hover, "ocm")
+    for n, fused in ((50, True), (300, False)):
+        loop.run(n_replicas=n, seed=0, duration_s=0.02, sinks=(ScoreAccumulator(hover.scores, hover.signals, 0),))
+        assert (loop.fused is not None) == fused
+    (calls,) = loop._generic_calls.values()
+    assert 35 < calls < 70  # 46
 
 
 def test_one_draw_of_many_ticks_is_the_draws_tick_by_tick():
