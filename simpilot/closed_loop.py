@@ -12,10 +12,10 @@ as the loop runs it:
     x_d[k+1]  = Phi_d x_d[k] + L_d n_d[k]               (filtered noise; under a sum of sines x_d[k] is exogenous)
 
 as s[k+1] = M s[k] + N n[k] + B_e x_d[k], signal[k] = H s[k] + J n[k] + J_e x_d[k]. Stationary mean
-squares: P = M P M' + N N' for the noises (`linear.discrete.discrete_lyapunov`), plus, per sine
-x_d[k] = Im(g e^{j w k dt}), the steady-state response (whole periods: the sines' powers add). Only
-states reachable from the inputs and observed by a signal through the nonzero pattern of M are kept: the
-others stay exactly zero from the zero start, or feed no kept state and no signal (the tail of a delay line that
+squares: P = M P M' + N N' for the noises (`linear.discrete.stationary_covariance`, which gives M's spectral
+radius too), plus, per sine x_d[k] = Im(g e^{j w k dt}), the steady-state response (whole periods: the sines'
+powers add). Only states reachable from the inputs and observed by a signal through the nonzero pattern of M are
+kept: the others stay exactly zero from the zero start, or feed no kept state and no signal (the tail of a delay line that
 only a longer-delayed display reads), so the kept states' statistics are the whole loop's.
 
 **Frequency-domain loop** (`FrequencyLoop`): u = Y(jw) e + n, e = P_ed x_d + P_eu u (the pilot's
@@ -32,7 +32,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .linear.discrete import DiscreteSystem, feedback, discrete_lyapunov
+from .linear.discrete import DiscreteSystem, feedback, stationary_covariance
 from .plant import DesignPlant, Forcing
 
 #: frequency grid of the continuous-time integrals (rad/s): a remnant falling as w^-2 beyond its
@@ -60,18 +60,25 @@ class DiscreteLoop:
     sine_amplitudes: np.ndarray | None = None
 
     def spectral_radius(self) -> float:
+        """max |eig M| (LAPACK's eigenvalues)."""
         return float(np.max(np.abs(np.linalg.eigvals(self.M)), initial=0.0))
+
+    @cached_property
+    def _stationary(self) -> tuple[np.ndarray, float]:
+        """(P, rho): the stationary state covariance P = M P M' + N N' and M's spectral radius, computed together
+        (`linear.discrete.stationary_covariance`)."""
+        return stationary_covariance(self.M, self.N @ self.N.T) if self.M.size else (self.M, 0.0)
 
     def slowest_decay_per_s(self) -> float:
         """-ln(spectral radius) / dt: the decay rate of the loop's slowest mode that the noises reach and a signal
-        sees."""
-        rho = self.spectral_radius()
+        sees (the radius that the stationary covariance's sum gives, `_stationary`)."""
+        rho = self._stationary[1]
         return float("inf") if rho == 0 else float(-np.log(rho) / self.dt_s)
 
     def mean_squares(self) -> dict[str, float]:
         """Stationary E[signal^2]: the noises by the discrete Lyapunov equation, plus each sine's
         steady-state response to x_d[k] = Im(g e^{j w k dt})."""
-        P = discrete_lyapunov(self.M, self.N @ self.N.T) if self.M.size else self.M
+        P = self._stationary[0]
         ms = np.einsum("ij,jk,ik->i", self.H, P, self.H) + np.einsum("ij,ij->i", self.J, self.J)
         ms = np.maximum(ms, 0.0)
         if self.sines_omega is not None:

@@ -1,6 +1,7 @@
 """The exact discrete loop's statistics (`linear.discrete.discrete_lyapunov`, `closed_loop.discrete_loop`): the sum's
-sparse start is its dense doubling to rounding and scipy's solution on a well-conditioned loop, and the states a loop
-keeps (reached by its noises, seen by a signal) carry the whole loop's statistics."""
+sparse start is its dense doubling to rounding and scipy's solution on a well-conditioned loop, the spectral radius
+read from its last power is LAPACK's, and the states a loop keeps (reached by its noises, seen by a signal) carry the
+whole loop's statistics."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ import scipy.linalg
 
 import simpilot.linear.discrete as discrete
 from simpilot.closed_loop import DiscreteLoop, discrete_loop, loop_plant
-from simpilot.linear.discrete import discrete_lyapunov, feedback
+from simpilot.linear.discrete import discrete_lyapunov, feedback, stationary_covariance
 from simpilot.task import load_task
 from tests.conftest import ROOT, designed
 
@@ -34,6 +35,32 @@ def test_the_sparse_start_is_the_dense_doubling_and_scipy_s_solution(lab_loop, m
     np.testing.assert_allclose(M @ P @ M.T + Q, P, rtol=0, atol=1e-12 * np.max(np.abs(P)))
 
 
+def _radius(M):
+    return np.max(np.abs(np.linalg.eigvals(M)))
+
+
+def test_the_radius_read_from_the_sums_last_power_is_the_eigenvalues(lab_loop, monkeypatch):
+    """The lab OCM's loop (a slow real mode), a slow complex pair among fast modes in a non-normal basis, and a
+    spectrum of 60 modes of one modulus (more than the directions sampled: the eigenvalues are computed); each
+    stationary_covariance gives LAPACK's radius to rounding and the dense doubling's P."""
+    rng = np.random.default_rng(3)
+    r, theta = 0.9995, 0.7
+    slow = r * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    T = np.eye(30) + 0.3 * rng.standard_normal((30, 30))
+    pair = T @ scipy.linalg.block_diag(slow, np.diag(rng.uniform(-0.9, 0.9, 28))) @ np.linalg.inv(T)
+    ring = 0.999 * scipy.linalg.qr(rng.standard_normal((60, 60)))[0]
+    for M, Q in ((lab_loop.M, lab_loop.N @ lab_loop.N.T), (pair, np.eye(30)), (ring, np.eye(60))):
+        P, rho = stationary_covariance(M, Q)
+        assert rho == pytest.approx(_radius(M), rel=1e-13) and rho < 1
+        np.testing.assert_allclose(M @ P @ M.T + Q, P, rtol=0, atol=1e-11 * np.max(np.abs(P)))
+    calls = []
+    monkeypatch.setattr(discrete, "_spectral_radius", lambda M: calls.append(M) or _radius(M))
+    stationary_covariance(pair, np.eye(30))
+    assert not calls  # read from the power, not from the eigenvalues
+    stationary_covariance(ring, np.eye(60))
+    assert len(calls) == 1
+
+
 def test_the_loop_keeps_what_the_noises_reach_and_a_signal_sees():
     """The hover's condition 8 (g-seat): its motion cues are perceived sooner than its visual displays, so the
     perceived line is longer than the motion cues' delays: their tails feed nothing and are left out, and the kept
@@ -52,3 +79,4 @@ def test_the_loop_keeps_what_the_noises_reach_and_a_signal_sees():
     for name, value in want.items():
         assert got[name] == pytest.approx(value, rel=1e-11, abs=1e-300)
     assert kept.spectral_radius() == pytest.approx(whole.spectral_radius(), rel=1e-12)
+    assert kept.slowest_decay_per_s() == pytest.approx(-np.log(whole.spectral_radius()) / pilot.dt, rel=1e-9)

@@ -135,13 +135,18 @@ def growth_rate(M: np.ndarray, dt: float, slowest_rad_s: float = 0.0) -> np.ndar
 
 
 def discrete_lyapunov(M: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """P = M P M' + Q (M stable): P = sum_k M^k Q M'^k by doubling, P <- P + A P A', A <- A^2, which sums
-    positive semi-definite terms only and so stays accurate however close the spectral radius is to 1
-    (scipy's bilinear solver loses the F-14 OCM's 486-state motion-cue loop, radius 0.99996). The sum
-    settling with A = M^(2^k) decayed shows M stable without its eigenvalues (which cost as much as the
-    sum); only a sum that does not settle, or settles with A not decayed (a mode Q does not reach), has its
-    spectral radius computed, to tell instability from a slow mode. A is sparse while it has few entries
-    (`SPARSE_DENSITY`: A P A' = A (A P)' for P symmetric)."""
+    """P = M P M' + Q (M stable): the first of `stationary_covariance`."""
+    return stationary_covariance(M, Q)[0]
+
+
+def stationary_covariance(M: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
+    """(P, rho): P = M P M' + Q (M stable) and M's spectral radius. P = sum_k M^k Q M'^k by doubling,
+    P <- P + A P A', A <- A^2, which sums positive semi-definite terms only and so stays accurate however close
+    the spectral radius is to 1 (scipy's bilinear solver loses the F-14 OCM's 486-state motion-cue loop, radius
+    0.99996). The sum settling with A = M^(2^k) decayed shows M stable without its eigenvalues (which cost as much
+    as the sum), and rho is then read from A (`_radius_from_power`); only a sum that does not settle, or settles
+    with A not decayed (a mode Q does not reach), has its eigenvalues computed, to tell instability from a slow
+    mode. A is sparse while it has few entries (`SPARSE_DENSITY`: A P A' = A (A P)' for P symmetric)."""
     P, A = 0.5 * (Q + Q.T), _sparse_while_few(scipy.sparse.csr_array(M))
     with np.errstate(over="ignore", invalid="ignore"):
         for _ in range(64):  # rho^(2^64) is negligible for any rho < 1 a double can hold
@@ -151,14 +156,49 @@ def discrete_lyapunov(M: np.ndarray, Q: np.ndarray) -> np.ndarray:
                 break
             if not np.any(step) or np.max(np.abs(step)) <= 1e-17 * np.max(np.abs(P)):
                 A = _sparse_while_few(A @ A)
-                if (abs(A).max() if A.shape[0] else 0.0) <= DECAYED or _spectral_radius(M) < 1:
-                    return 0.5 * (P + P.T)
+                decayed = (abs(A).max() if A.shape[0] else 0.0) <= DECAYED
+                rho = _radius_from_power(M, A) if decayed else None
+                if rho is None:
+                    rho = _spectral_radius(M)
+                if decayed or rho < 1:
+                    return 0.5 * (P + P.T), rho
                 break
             A = _sparse_while_few(A @ A)
     rho = _spectral_radius(M)
     if rho >= 1:
         raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
     raise NumericalError(f"the discrete Lyapunov sum did not converge (spectral radius {rho:.12f})")
+
+
+#: `_radius_from_power`: the most directions of A's range it samples, the pivots of their QR it keeps (relative to
+#: the first), and the residual of invariance it accepts (relative to M's norm)
+RITZ_DIRECTIONS, RANGE_EPS, INVARIANT_EPS = 40, 1e-10, 1e-9
+
+
+def _radius_from_power(M: np.ndarray, A) -> float | None:
+    """M's spectral radius from A = M^(2^k), k large, by Rayleigh-Ritz on A's range: A v = lambda^(2^k) v for an
+    eigenvector v, so the range is (to rounding) the invariant subspace of M's slowest modes, the faster ones decayed
+    out of it, and the largest eigenvalue of Q' M Q (Q an orthonormal basis of it) is M's. Q from the pivoted QR of A
+    times RITZ_DIRECTIONS fixed random vectors (seed 0); None (compute the eigenvalues) when the range takes all
+    of them, is empty, or Q is not invariant to INVARIANT_EPS. The hover's 863-state OCM loop: 2 directions, 8 ms
+    against 0.46 s for its eigenvalues, the same radius to 2e-14."""
+    A = A.toarray() if scipy.sparse.issparse(A) else A
+    n = A.shape[0]
+    p = min(n, RITZ_DIRECTIONS)
+    if not p:
+        return None
+    Y = A @ np.random.default_rng(0).standard_normal((n, p))
+    Q, R, _ = scipy.linalg.qr(Y, mode="economic", pivoting=True)
+    pivots = np.abs(np.diag(R))
+    rank = int(np.sum(pivots > RANGE_EPS * pivots[0])) if pivots[0] > 0 else 0
+    if rank == 0 or (rank == p < n):
+        return None
+    Q = Q[:, :rank]
+    MQ = M @ Q
+    B = Q.T @ MQ
+    if np.linalg.norm(MQ - Q @ B) > INVARIANT_EPS * np.linalg.norm(M):
+        return None
+    return float(np.max(np.abs(np.linalg.eigvals(B))))
 
 
 def _sparse_while_few(A):
