@@ -86,6 +86,38 @@ def test_filtered_noise_is_stationary_with_the_filter_variance(task):
         assert lo * var < sample.var(ddof=1) < hi * var
 
 
+def test_filtered_noise_over_spans_is_its_ticks(task):
+    """`outputs_over` (a fused run's) gives, bit for bit, the outputs of `outputs` and `advance` tick by tick from the
+    same seed, over spans of odd and even lengths; and so does a stepper with an operating point, which steps by
+    its calls."""
+    from simpilot.linear.stepper import LinearStepper
+
+    spans, ticked = (FilteredNoise(task.shaping_filter, task.dt_s) for _ in range(2))
+    spans.reset(np.random.default_rng(4), 7)
+    ticked.reset(np.random.default_rng(4), 7)
+    over = np.concatenate([spans.outputs_over(n) for n in (3, 8, 1, 64, 5)])
+    one_by_one = []
+    for _ in range(len(over)):
+        one_by_one.append(ticked.outputs().copy())
+        ticked.advance()
+    assert np.array_equal(over, np.array(one_by_one))
+    assert np.array_equal(spans.outputs(), ticked.outputs())
+    rng = np.random.default_rng(5)
+    Phi, G, C, D = 0.5 * rng.standard_normal((3, 3)), rng.standard_normal((3, 2)), rng.standard_normal((2, 3)), \
+        np.array([[1.0, 0.0], [0.0, 0.0]])
+    a, b = LinearStepper(Phi, G, C, D, np.array([1.0, 2.0])), LinearStepper(Phi, G, C, D, np.array([1.0, 2.0]))
+    a.reset(np.ones((4, 3)))
+    b.reset(np.ones((4, 3)))
+    v = rng.standard_normal((5, 4, 2))
+    want = []
+    for vk in v:
+        want.append(b.outputs(vk).copy())
+        b.advance(vk)
+    assert np.array_equal(a.outputs_over(v), np.array(want))
+    for spans_or_ticks in (spans, ticked):
+        spans_or_ticks.close()
+
+
 def test_design_rejects_bad_parameters(task):
     with pytest.raises(ConfigError, match="n_sines must be >= 1, got 0"):
         design_sines(task.shaping_filter, 0, 81.92, 0.99)

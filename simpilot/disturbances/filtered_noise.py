@@ -44,12 +44,8 @@ class FilteredNoise:
         self._stepper.advance(self._noise.next())
 
     def outputs_over(self, n_ticks: int) -> np.ndarray:
-        """`blocks.SpanDisturbance`, by the recursion tick by tick (its noises drawn as they are drawn)."""
-        out = np.empty((n_ticks, *self.outputs().shape))
-        for y in out:
-            y[...] = self.outputs()
-            self.advance()
-        return out
+        """`blocks.SpanDisturbance`, by the recursion tick by tick over the span's noises (those `advance` draws)."""
+        return self._stepper.outputs_over(self._noise.take(n_ticks))
 
     def design_model(self) -> DisturbanceModel:
         return DisturbanceModel(self.filter)

@@ -61,3 +61,25 @@ class LinearStepper:
         np.dot(self._step, z[:self.n_inputs + self.n_states], out=nxt[self.n_inputs:])
         self._buffers = (nxt, z)
         self._views = self._views[::-1]
+
+    def outputs_over(self, inputs: np.ndarray) -> np.ndarray:
+        """y[k] of every tick of a span, advancing over it with its inputs v[k], (n_ticks, n_replicas, n_inputs) ->
+        (n_ticks, n_replicas, n_outputs): `outputs` then `advance` tick by tick, the same products, without their
+        calls where there is no feedthrough and no operating point."""
+        if not self._plain:
+            out = np.empty((len(inputs), inputs.shape[1], self.n_outputs))
+            for y, v in zip(out, inputs):
+                y[...] = self.outputs(v)
+                self.advance(v)
+            return out
+        n_in, read, step = self.n_inputs, self.n_inputs + self.n_states, self._step
+        z, nxt = self._buffers
+        out = np.empty((len(inputs), self.n_outputs, z.shape[1]))  # signal-major, as the buffers
+        for y, v in zip(out, inputs):
+            y[...] = z[read:]
+            z[:n_in] = v.T
+            np.dot(step, z[:read], out=nxt[n_in:])
+            z, nxt = nxt, z
+        if len(inputs) % 2:
+            self._buffers, self._views = (z, nxt), self._views[::-1]
+        return out.transpose(0, 2, 1)
