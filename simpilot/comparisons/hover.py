@@ -29,6 +29,7 @@ import dataclasses
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -141,11 +142,24 @@ def run_conditions(
 ) -> list[Case]:
     """Every condition (or those numbered; with the vestibular option's too) designed, then flown with filtered
     noise and, with the ship moving, with the experiment's sines, on the current executor."""
-    ex = executors.current()
+    cases, _ = design_conditions(path, run_in_s, window_s, numbers, vestibular)
+    fly_conditions(path, cases, replicas)
+    return cases
+
+
+def design_conditions(path: Path, run_in_s: float | None, window_s: float | None, numbers: tuple[int, ...] | None,
+                      vestibular: bool, beside: Sequence[executors.Job] = ()) -> tuple[list[Case], list]:
+    """(cases, values): the conditions' designs (`run_conditions`), and the values of the jobs `beside`, run in the
+    same batch ahead of them on the current executor."""
     conds = [c for c in conditions(load_task(path))
              if (numbers is None or c.number in numbers) and (vestibular or not c.vestibular)]
     jobs = [executors.Job(design_case, None, (path, c, run_in_s, window_s), label=c.variant) for c in conds]
-    cases = ex.run(jobs, "designs", unit="designs")
+    values = executors.current().run([*beside, *jobs], "designs", unit="designs")
+    return values[len(beside):], values[:len(beside)]
+
+
+def fly_conditions(path: Path, cases: list[Case], replicas: int) -> None:
+    """The designed cases' Monte Carlo checks (`run_conditions`), on the current executor."""
     mc_jobs, owners = [], []
     for c in cases:
         if c.plan is None:
@@ -155,7 +169,7 @@ def run_conditions(
             js = chunk_jobs(task, c.plan.pilot, replicas, SEED, c.plan.duration_s, CHUNKS)
             mc_jobs += js
             owners += [(c, kind)] * len(js)
-    parts = ex.run(mc_jobs, "Monte Carlo")
+    parts = executors.current().run(mc_jobs, "Monte Carlo")
     for c in cases:
         for kind in {kind for o, kind in owners if o is c}:
             mine = [r for r, (o, k) in zip(parts, owners) if o is c and k == kind]
@@ -163,7 +177,6 @@ def run_conditions(
             c.mc[kind] = {k.name: (k.mc, k.mc_low, k.mc_high) for k in checks}
             if kind == "filtered_noise":
                 c.agrees = {k.name: k.verdict(TOLERANCE) for k in checks}
-    return cases
 
 
 def _mean(cases: list[Case], value, **factors) -> float:
@@ -528,7 +541,18 @@ def report(out: Path, task_path: Path | None = None, progress: bool = True) -> l
     from ..data import resolve
 
     path = Path(task_path or resolve(Path("tasks") / "ah1_hover.toml"))
-    written = write_outputs(run_conditions(path), out)
+    # JSBSim's ah1s (2 s of its own) is trimmed beside the designs, on a worker of theirs
+    ah1s = executors.Job(_ah1s_job, None, (load_task(path).vehicle_path,), label="JSBSim's ah1s")
+    cases, (section,) = design_conditions(path, None, None, None, True, beside=[ah1s])
+    fly_conditions(path, cases, REPLICAS)
+    written = write_outputs(cases, out)
     with open(out / "hover.md", "a") as f:
-        f.write("\n".join(ah1s_section(load_task(path).vehicle_path)) + "\n")
+        f.write("\n".join(section) + "\n")
     return written
+
+
+def _ah1s_job(shared, args, report) -> list[str]:
+    (seed_vehicle,) = args
+    section = ah1s_section(seed_vehicle)
+    report(1.0)
+    return section
