@@ -47,6 +47,9 @@ from .signals import Plan
 #: or writing a value of a tile's operand or result costs beside its products (a tile of few rows reads its columns
 #: for few products; an added run writes its rows twice)
 CALL_MACS, TOUCH_MACS = 16_000, 4
+#: the Python calls a generic tick makes at the least: the disturbance's and the vehicle's `outputs` and `advance`, the
+#: displays' plan and the pilot's `step` (a batch that pays fused against these needs no count, `calls_per_tick`)
+GENERIC_CALLS_AT_LEAST = 6
 #: the most rows a tile groups (the tiling's cost grows with it; the filter of the hover's vestibular OCM: 80 rows)
 GROUP_ROWS = 80
 #: the most bytes of a span's records (every tick's [c; e; n; s; signals]): few enough to stay in cache

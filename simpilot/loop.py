@@ -52,7 +52,7 @@ import numpy as np
 from . import noise
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
 from .errors import ConfigError, SimulationError
-from .fused import FusedSystem, calls_per_tick, fuse
+from .fused import GENERIC_CALLS_AT_LEAST, FusedSystem, calls_per_tick, fuse
 from .signals import SignalMap, column_index
 
 #: the signals that end a run at a tick boundary instead of killing it
@@ -257,10 +257,12 @@ class Loop:
             self._fusions[key] = fuse(vehicle, disturbance, pilot, displays_plan, sinks_plan,
                                       tuple(s.name for s in vehicle.input_signals), n_disturbance, exogenous, self.dt)
         fusion = None if realtime else self._fusions[key]
-        if fusion is not None and key not in self._generic_calls:
+        uncounted = fusion is not None and key not in self._generic_calls
+        if uncounted and not fusion.pays(n_replicas, GENERIC_CALLS_AT_LEAST):  # else it pays whatever the count
             self._generic_calls[key] = calls_per_tick(
                 lambda n: self._counted_ticks(n, displays_plan, sinks_plan, sink_names, exogenous))
-        self.fused = fusion if fusion is not None and fusion.pays(n_replicas, self._generic_calls[key]) else None
+        generic_calls = self._generic_calls.get(key, GENERIC_CALLS_AT_LEAST)
+        self.fused = fusion if fusion is not None and fusion.pays(n_replicas, generic_calls) else None
         # the first two children are the disturbance's and the pilot's streams of earlier versions
         rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(_unspawned(seed)).spawn(3)
         lateness = np.zeros(n_ticks) if realtime else None

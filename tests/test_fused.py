@@ -11,7 +11,7 @@ import pytest
 import simpilot.loop
 from simpilot import noise
 from simpilot.errors import SimulationError
-from simpilot.fused import FusedSystem, calls_per_tick
+from simpilot.fused import GENERIC_CALLS_AT_LEAST, FusedSystem, calls_per_tick
 from simpilot.noise import NoiseSource
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
@@ -169,10 +169,12 @@ def test_the_generic_ticks_calls_are_counted_and_decide_where_fusing_pays(task):
 
     with pytest.raises(SimulationError, match="diverged"):
         calls_per_tick(failing)
-    loop = make_loop(task, "crossover")
-    loop.run(n_replicas=1, seed=0, duration_s=0.05, sinks=(ScoreAccumulator(task.scores, task.signals, 0),))
+    loop, scores = make_loop(task, "crossover"), ScoreAccumulator(task.scores, task.signals, 0)
+    loop.run(n_replicas=1, seed=0, duration_s=0.05, sinks=(scores,))
+    assert loop.fused is not None and not loop._generic_calls  # fused against the least a generic tick calls
+    loop.run(n_replicas=1000, seed=0, duration_s=0.02, sinks=(scores,))
     (calls,) = loop._generic_calls.values()
-    assert 10 < calls < 60  # the F-14 crossover's loop: about 22
+    assert GENERIC_CALLS_AT_LEAST < calls < 60  # the F-14 crossover's loop: 22
     assert loop.fused.pays(1000, calls) and not loop.fused.pays(2000, calls) and loop.fused.pays(2000, 2 * calls)
 
 
