@@ -15,8 +15,8 @@ as s[k+1] = M s[k] + N n[k] + B_e x_d[k], signal[k] = H s[k] + J n[k] + J_e x_d[
 squares: P = M P M' + N N' for the noises (`linear.discrete.stationary_covariance`, which gives M's spectral
 radius too), plus, per sine x_d[k] = Im(g e^{j w k dt}), the steady-state response (whole periods: the sines'
 powers add). Only states reachable from the inputs and observed by a signal through the nonzero pattern of M are
-kept: the others stay exactly zero from the zero start, or feed no kept state and no signal (the tail of a delay line that
-only a longer-delayed display reads), so the kept states' statistics are the whole loop's.
+kept: the others stay exactly zero from the zero start, or feed no kept state and no signal (the tail of a delay
+line that only a longer-delayed display reads), so the kept states' statistics are the whole loop's.
 
 **Frequency-domain loop** (`FrequencyLoop`): u = Y(jw) e + n, e = P_ed x_d + P_eu u (the pilot's
 displays), every signal s = P_sd x_d + P_su u, with n a remnant injected at the controls:
