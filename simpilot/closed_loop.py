@@ -32,7 +32,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .linear.discrete import DiscreteSystem, feedback, stationary_covariance
+from .linear.discrete import DiscreteSystem, feedback, spectral_radius, stationary_covariance
 from .plant import DesignPlant, Forcing
 
 #: frequency grid of the continuous-time integrals (rad/s): a remnant falling as w^-2 beyond its
@@ -60,8 +60,8 @@ class DiscreteLoop:
     sine_amplitudes: np.ndarray | None = None
 
     def spectral_radius(self) -> float:
-        """max |eig M| (LAPACK's eigenvalues)."""
-        return float(np.max(np.abs(np.linalg.eigvals(self.M)), initial=0.0))
+        """max |eig M| (`linear.discrete.spectral_radius`)."""
+        return spectral_radius(self.M)
 
     @cached_property
     def _stationary(self) -> tuple[np.ndarray, float]:

@@ -54,7 +54,7 @@ def test_the_radius_read_from_the_sums_last_power_is_the_eigenvalues(lab_loop, m
         assert rho == pytest.approx(_radius(M), rel=1e-13) and rho < 1
         np.testing.assert_allclose(M @ P @ M.T + Q, P, rtol=0, atol=1e-11 * np.max(np.abs(P)))
     calls = []
-    monkeypatch.setattr(discrete, "_spectral_radius", lambda M: calls.append(M) or _radius(M))
+    monkeypatch.setattr(discrete, "spectral_radius", lambda M: calls.append(M) or _radius(M))
     stationary_covariance(pair, np.eye(30))
     assert not calls  # read from the power, not from the eigenvalues
     stationary_covariance(ring, np.eye(60))

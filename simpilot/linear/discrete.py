@@ -159,12 +159,12 @@ def stationary_covariance(M: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, flo
                 decayed = (abs(A).max() if A.shape[0] else 0.0) <= DECAYED
                 rho = _radius_from_power(M, A) if decayed else None
                 if rho is None:
-                    rho = _spectral_radius(M)
+                    rho = spectral_radius(M)
                 if decayed or rho < 1:
                     return 0.5 * (P + P.T), rho
                 break
             A = _sparse_while_few(A @ A)
-    rho = _spectral_radius(M)
+    rho = spectral_radius(M)
     if rho >= 1:
         raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
     raise NumericalError(f"the discrete Lyapunov sum did not converge (spectral radius {rho:.12f})")
@@ -208,7 +208,8 @@ def _sparse_while_few(A):
     return A
 
 
-def _spectral_radius(M: np.ndarray) -> float:
+def spectral_radius(M: np.ndarray) -> float:
+    """max |eig M| (LAPACK's eigenvalues; 0 for an empty M)."""
     return float(np.max(np.abs(np.linalg.eigvals(M)), initial=0.0))
 
 
