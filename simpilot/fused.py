@@ -30,8 +30,8 @@ the numbers agree to rounding. In a large batch the tiles' zeros cost more than 
 
 from __future__ import annotations
 
+import concurrent.futures
 import sys
-import threading
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -96,34 +96,27 @@ def calls_per_tick(run: Callable[[int], object]) -> int:
     profiler or tracer of the caller's stays as it is). A count of the loop's per-tick work that does not depend on
     the machine's speed or load, so that whether a run is fused, and so its rounding, is the same wherever and
     whenever it runs (`FusedSystem.pays`)."""
-    counts: list[int] = []
-    failure: list[BaseException] = []
+    def count() -> list[int]:
+        run(1)
+        counts = []
+        for n_ticks in (1, 2):
+            calls = [0]
 
-    def count() -> None:
-        try:
-            run(1)
-            for n_ticks in (1, 2):
-                calls = [0]
+            def hook(frame, event, arg, calls=calls):
+                if event == "call":
+                    calls[0] += 1
 
-                def hook(frame, event, arg, calls=calls):
-                    if event == "call":
-                        calls[0] += 1
+            sys.setprofile(hook)
+            try:
+                run(n_ticks)
+            finally:
+                sys.setprofile(None)
+            counts.append(calls[0])
+        return counts
 
-                sys.setprofile(hook)
-                try:
-                    run(n_ticks)
-                finally:
-                    sys.setprofile(None)
-                counts.append(calls[0])
-        except BaseException as exc:  # raised again in the caller's thread
-            failure.append(exc)
-
-    thread = threading.Thread(target=count, name="simpilot-calls-per-tick")
-    thread.start()
-    thread.join()
-    if failure:
-        raise failure[0]
-    return counts[1] - counts[0]
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="simpilot-calls-per-tick") as thread:
+        one, two = thread.submit(count).result()  # what the run raises is raised here
+    return two - one
 
 
 def _plant(vs: VehicleSystem, to_inputs: np.ndarray, to_exogenous: np.ndarray, maps, offsets: np.ndarray):
