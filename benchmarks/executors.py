@@ -117,7 +117,8 @@ def _blas_job(_shared, _args, _report) -> int:
 def _warm(shareds):
     """On each Dask worker: one tick of each workload (imports, the first vehicle built)."""
     for task_pilot, dt in shareds:
-        runner._chunk(task_pilot, (1, 0, dt, True, runner.file_sha256(task_pilot[0].vehicle_path)), lambda done: None)
+        sha256 = runner.file_sha256(task_pilot[0].vehicle_path)
+        runner._chunk(task_pilot, (((1, 0),), dt, True, sha256), lambda done: None)
     return os.getpid()
 
 
@@ -182,7 +183,7 @@ def calibrate(w: Workload, n_hi: int, cal_s: float, repeats: int) -> None:
     ticks = round(cal_s / w.dt)
 
     def chunk(n: int, duration: float) -> float:
-        args = (n, 0, duration, True, runner.file_sha256(w.task.vehicle_path))  # as a chunk of several
+        args = (((n, 0),), duration, True, runner.file_sha256(w.task.vehicle_path))  # as a chunk of several
         return best_of(repeats, lambda: runner._chunk(pickle.loads(blob), args, lambda d: None))
 
     with threadpool_limits(1, user_api="blas"):

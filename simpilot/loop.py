@@ -33,19 +33,23 @@ block-by-block products are the faster); `fused` is then the system the run step
 fused run steps spans of ticks: its checks and `progress` come every simulated second as here, a
 sink taking blocks (`Sink.record_block`) gets a span at once, and a stop request (Ctrl-C, SIGTERM,
 `request_stop`) ends it at the next whole simulated second at the latest (after the tick, when a sink
-takes ticks one by one); its sinks always see whole ticks.
+takes ticks one by one); its sinks always see whole ticks. Batches of their own seeds (a Monte Carlo's chunks)
+can be flown side by side as one fused batch (`Loop.run_together`), each with its own run's draws: a tick's
+products then cover all their replicas at once, which is faster than a run per batch (the hover OCM's chunks of
+50, condition 12: 1.44 us per replica-tick two side by side, 1.67 us one after the other).
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 import gc
 import os
 import signal
 import threading
 import time
 from dataclasses import dataclass
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -158,6 +162,11 @@ class RunResult:
         return self.n_ticks * self.dt_s
 
 
+def _reads(sinks: tuple[Sink, ...]) -> tuple:
+    """What each of `sinks` reads, in order (None: every signal)."""
+    return tuple(None if s.signals is None else tuple(s.signals) for s in sinks)
+
+
 def _unspawned(seed: int | np.random.SeedSequence) -> int | np.random.SeedSequence:
     """The seed as given, a SeedSequence copied without its children (spawning counts them on the
     object, so the same SeedSequence passed twice would otherwise give two different runs)."""
@@ -203,6 +212,37 @@ class Loop:
         """One run of `n_replicas` over `duration_s`, stopped early by Ctrl-C or `request_stop()` at a tick
         boundary ("interrupted"; module docstring). The vehicle, disturbance and pilot are closed at its end
         (a later run resets them again); the sinks are left open for their owner."""
+        return self._batches([(n_replicas, seed, sinks)], duration_s, realtime, progress)[0]
+
+    def run_together(self, batches: Sequence[tuple[int, int | np.random.SeedSequence, tuple[Sink, ...]]], *,
+                     duration_s: float, progress: Callable[[int, np.ndarray | None], None] | None = None
+                     ) -> list[RunResult]:
+        """Headless runs of `run`, one per batch (n_replicas, seed, sinks), over the same `duration_s`: flown side by
+        side as one fused batch when the fused loop pays for the largest of them alone and their sinks read the same
+        signals, else one after another. Side by side, each batch's disturbance and pilot are copies of the loop's
+        reset from its own seed, so every replica's draws are those of its batch's `run`, and its numbers are that
+        run's to rounding (a product's sums are grouped by the width of the batch it multiplies); a stop ends them
+        together, and `progress` sees the ticks of the batch flown."""
+        return self._batches(list(batches), duration_s, False, progress)
+
+    def _batches(self, batches, duration_s, realtime, progress) -> list[RunResult]:
+        """`run` and `run_together`: every batch checked, then flown."""
+        for n_replicas, _, _ in batches:
+            self._check_batch(n_replicas, duration_s, realtime)
+        from .resources import one_blas_thread  # (resources imports this module)
+
+        with contextlib.ExitStack() as stack:
+            stack.enter_context(one_blas_thread())
+            stack.enter_context(stopping_on_signals(self))
+            scheduling = ""
+            if realtime:
+                stack.enter_context(noise.drawn_inline())
+                stack.enter_context(frozen_heap())
+                scheduling = stack.enter_context(realtime_scheduling())
+            return self._run(batches, duration_s, realtime, progress, scheduling)
+
+    def _check_batch(self, n_replicas: int, duration_s: float, realtime: bool) -> None:
+        """One SimulationError for a batch this loop cannot fly."""
         if n_replicas < 1:
             raise SimulationError(f"replicas must be >= 1, got {n_replicas}")
         if not duration_s > 0 or not np.isfinite(duration_s):
@@ -214,17 +254,6 @@ class Loop:
             raise SimulationError(f"pilot {self.pilot.name!r} flies only in real time")
         if needs.max_replicas is not None and n_replicas > needs.max_replicas:
             raise SimulationError(f"pilot {self.pilot.name!r} flies at most {needs.max_replicas} replica(s) at once")
-        from .resources import one_blas_thread  # (resources imports this module)
-
-        with contextlib.ExitStack() as stack:
-            stack.enter_context(one_blas_thread())
-            stack.enter_context(stopping_on_signals(self))
-            scheduling = ""
-            if realtime:
-                stack.enter_context(noise.drawn_inline())
-                stack.enter_context(frozen_heap())
-                scheduling = stack.enter_context(realtime_scheduling())
-            return self._run(n_replicas, seed, duration_s, realtime, sinks, progress, scheduling)
 
     def _plans(self, sinks: tuple[Sink, ...]):
         """Display and sink plans, bound to the outputs the vehicle and the disturbance are asked for."""
@@ -248,45 +277,61 @@ class Loop:
                      else column_index([sink_names.index(n) for n in s.signals]) for s in sinks]
         return displays, recorded, sink_names, len(disturbance_out), exogenous, sink_cols
 
-    def _run(self, n_replicas, seed, duration_s, realtime, sinks, progress, scheduling) -> RunResult:
+    def _run(self, batches, duration_s, realtime, progress, scheduling) -> list[RunResult]:
+        """The batches (`run_together`; one for `run`) flown: fused side by side, or one after another."""
         n_ticks = int(round(duration_s / self.dt))
         vehicle, disturbance, pilot = self.vehicle, self.disturbance, self.pilot
+        sinks = batches[0][2]
         displays_plan, sinks_plan, sink_names, n_disturbance, exogenous, sink_cols = self._plans(sinks)
         key = (sink_names, sinks_plan is not None)  # the blocks are built once: their fusion depends on what is read
         if not realtime and key not in self._fusions:
             self._fusions[key] = fuse(vehicle, disturbance, pilot, displays_plan, sinks_plan,
                                       tuple(s.name for s in vehicle.input_signals), n_disturbance, exogenous, self.dt)
         fusion = None if realtime else self._fusions[key]
+        largest = max(n for n, _, _ in batches)
         uncounted = fusion is not None and key not in self._generic_calls
-        if uncounted and not fusion.pays(n_replicas, GENERIC_CALLS_AT_LEAST):  # else it pays whatever the count
+        if uncounted and not fusion.pays(largest, GENERIC_CALLS_AT_LEAST):  # else it pays whatever the count
             self._generic_calls[key] = calls_per_tick(
                 lambda n: self._counted_ticks(n, displays_plan, sinks_plan, sink_names, exogenous))
         generic_calls = self._generic_calls.get(key, GENERIC_CALLS_AT_LEAST)
-        self.fused = fusion if fusion is not None and fusion.pays(n_replicas, generic_calls) else None
-        # the first two children are the disturbance's and the pilot's streams of earlier versions
-        rng_disturbance, rng_pilot, rng_vehicle = np.random.default_rng(_unspawned(seed)).spawn(3)
+        self.fused = fusion if fusion is not None and fusion.pays(largest, generic_calls) else None
+        if len(batches) > 1 and (self.fused is None or any(_reads(b[2]) != _reads(sinks) for b in batches)):
+            results = []
+            for batch in batches:  # after one is stopped, the others end before their first tick
+                if results and results[-1].status == "interrupted":
+                    self.request_stop(results[-1].stopped_by)
+                results += self._run([batch], duration_s, realtime, progress, scheduling)
+            return results
+        # side by side, every batch after the first flies copies of the disturbance and the pilot, which draw its noises
+        copies = [(disturbance, pilot)] + [copy.deepcopy((disturbance, pilot)) for _ in batches[1:]]
+        # each batch's (disturbance, pilot, vehicle) generators: the first two children are the disturbance's and the
+        # pilot's streams of earlier versions; the vehicle is reset once, by the first batch's
+        generators = [np.random.default_rng(_unspawned(seed)).spawn(3) for _, seed, _ in batches]
         lateness = np.zeros(n_ticks) if realtime else None
+        units = self.signals.units
         try:
-            vehicle.reset(rng_vehicle, n_replicas)
-            disturbance.reset(rng_disturbance, n_replicas)
-            pilot.reset(rng_pilot, n_replicas)
-            units = self.signals.units
-            for sink in sinks:
-                names = sink_names if sink.signals is None else tuple(sink.signals)
-                sink.start(Stream(names, tuple(units[n] for n in names), n_replicas, self.dt))
-            records = list(zip(sinks, sink_cols))
+            vehicle.reset(generators[0][2], sum(n for n, _, _ in batches))
+            records, at = [], 0
+            for (n, _, batch_sinks), (d, p), (rng_disturbance, rng_pilot, _) in zip(batches, copies, generators):
+                d.reset(rng_disturbance, n)
+                p.reset(rng_pilot, n)
+                for sink, cols in zip(batch_sinks, sink_cols):
+                    names = sink_names if sink.signals is None else tuple(sink.signals)
+                    sink.start(Stream(names, tuple(units[name] for name in names), n, self.dt))
+                    records.append((sink, cols, slice(at, at + n) if len(batches) > 1 else slice(None)))
+                at += n
             if self.fused is None:
-                k = self._ticks(n_ticks, n_replicas, displays_plan, sinks_plan, sink_names, exogenous, records,
-                                progress, lateness)
+                k = self._ticks(n_ticks, at, displays_plan, sinks_plan, sink_names, exogenous,
+                                [(sink, cols) for sink, cols, _ in records], progress, lateness)
             else:
-                k = self._spans(n_ticks, n_replicas, sinks_plan is not None, sink_names, records, progress)
+                k = self._spans(n_ticks, at, sinks_plan is not None, sink_names, records, progress, copies)
         finally:  # a stop is consumed by the run it ends (asked for before it, it ends it before its first tick)
             stopped_by, self._stop, self._stopped_by = self._stopped_by, False, None
-            for block in (vehicle, disturbance, pilot):
+            for block in (vehicle, *(b for blocks in copies for b in blocks)):
                 block.close()
         timing = Timing(self.dt, lateness[:k], scheduling) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
-        return RunResult(status, k, n_replicas, self.dt, timing, None if k == n_ticks else stopped_by)
+        return [RunResult(status, k, n, self.dt, timing, None if k == n_ticks else stopped_by) for n, _, _ in batches]
 
     def _counted_ticks(self, n_ticks, displays_plan, sinks_plan, sink_names, exogenous) -> None:
         """n_ticks of the generic loop at one replica from the blocks reset by a generator of its own, no sink fed: what
@@ -354,23 +399,28 @@ class Loop:
             k += 1
         return k
 
-    def _spans(self, n_ticks, n_replicas, recording, sink_names, records, progress) -> int:
+    def _spans(self, n_ticks, n_replicas, recording, sink_names, records, progress, copies) -> int:
         """The fused run (`fused`), span by span, checked as the generic loop checks every simulated second; its
         sinks get each span as one block when all of them take blocks (`Sink.record_block`), and a stop ends
-        the run at a whole simulated second, else tick by tick with a stop ending it after the tick. Returns
-        the ticks the sinks were given."""
-        fused, vehicle, disturbance, pilot = self.fused, self.vehicle, self.disturbance, self.pilot
+        the run at a whole simulated second, else tick by tick with a stop ending it after the tick. The span's
+        disturbance outputs and noises are those of each (disturbance, pilot) of `copies`, their batches side by
+        side; a sink gets its batch's replicas. Returns the ticks the sinks were given."""
+        fused, vehicle, pilot = self.fused, self.vehicle, self.pilot
         check_every = self._check_every
         span = fused.span_ticks(n_replicas, check_every)
         fused.reset(n_replicas, span)
-        noises = pilot.noises if fused.noise_inputs else None
-        blocks = all(hasattr(sink, "record_block") for sink, _ in records)
+
+        def side_by_side(parts: list[np.ndarray]) -> np.ndarray:
+            return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+        blocks = all(hasattr(sink, "record_block") for sink, _, _ in records)
         k = 0
         while k < n_ticks and not (self._stop and (k % check_every == 0 or not blocks)):
             n = min(span, check_every - k % check_every, n_ticks - k)
             if progress is not None and k % check_every == 0:  # told before the span: k ticks are done
                 progress(k, None)
-            fused.step(disturbance.outputs_over(n), None if noises is None else noises(n))
+            fused.step(side_by_side([d.outputs_over(n) for d, _ in copies]),
+                       side_by_side([p.noises(n) for _, p in copies]) if fused.noise_inputs else None)
             values = fused.signals()
             if k % check_every == 0:
                 shown, controls = fused.first_tick()
@@ -379,13 +429,13 @@ class Loop:
                 if recording:
                     check_divergence(values[0], sink_names, k * self.dt)
             if blocks:
-                for sink, cols in records:
-                    sink.record_block(k, values if cols is None else values[:, :, cols])
+                for sink, cols, replicas in records:
+                    sink.record_block(k, values[:, replicas] if cols is None else values[:, replicas, cols])
                 k += n
             else:
                 for tick in values:
-                    for sink, cols in records:
-                        sink.record(k, tick if cols is None else tick[:, cols])
+                    for sink, cols, replicas in records:
+                        sink.record(k, tick[replicas] if cols is None else tick[replicas, cols])
                     k += 1
                     if self._stop:
                         break

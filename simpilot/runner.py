@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
@@ -133,7 +133,7 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     and logs, and has no scores."""
     duration = task.duration_s if duration_s is None else duration_s
     loop = Loop(task.make_vehicle(), disturbance or task.make_disturbance(), pilot, task.signals, task.dt_s)
-    scores = ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
+    scores = _score_sink(task)
     request = _request(log_path)
     sinks: tuple = (scores,)
     # from the memory check to the log's finalisation a signal only stops the loop (a second one
@@ -167,21 +167,48 @@ def run(task: Task, pilot: Pilot, *, n_replicas: int = 1, seed: int | np.random.
     return RunOutcome(result, scores.results(), (task.run_in_s, result.time_s), path, wall, stopped)
 
 
+def _score_sink(task: Task) -> ScoreAccumulator:
+    """The sink of a run's scores: the task's, over its window."""
+    return ScoreAccumulator(task.scores, task.signals, int(round(task.run_in_s / task.dt_s)))
+
+
+def run_together(task: Task, pilot: Pilot, *, chunks: Sequence[tuple[int, int | np.random.SeedSequence]],
+                 duration_s: float, progress: Callable[[int, np.ndarray | None], None] | None = None
+                 ) -> list[RunOutcome]:
+    """Unlogged runs of `run`, one per chunk (n_replicas, seed), flown side by side where the fused loop pays
+    (`Loop.run_together`: each chunk's numbers are its own run's to rounding); their memory and wall time are
+    checked as one batch's."""
+    loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
+    sinks = [_score_sink(task) for _ in chunks]
+    n_replicas = sum(n for n, _ in chunks)
+    with stopping_on_signals(loop) as arrived:
+        check_memory(loop, n_replicas)
+        check_wall_time(loop, n_replicas, int(round(duration_s / task.dt_s)), False)
+        t0 = time.perf_counter()
+        results = loop.run_together([(n, seed, (sink,)) for (n, seed), sink in zip(chunks, sinks)],
+                                    duration_s=duration_s, progress=progress)
+        wall = time.perf_counter() - t0
+    return [RunOutcome(r, sink.results(), (task.run_in_s, r.time_s), None, wall,
+                       r.stopped_by or (arrived[0] if arrived else None)) for r, sink in zip(results, sinks)]
+
+
 def _chunk(shared: tuple[Task, Pilot], args: tuple, report: Callable[[float], None]) -> dict[str, np.ndarray]:
-    """A job of `chunk_jobs`: one unlogged chunk's per-replica scores (its memory checked where it runs), its
-    replica-seconds to `report`."""
+    """A job of `chunk_jobs`: its unlogged chunks' per-replica scores, one chunk after another (`run_together`;
+    their memory checked where they run), its replica-seconds to `report`."""
     task, pilot = shared
-    n_replicas, seed, duration_s, inline, vehicle_sha256 = args
+    chunks, duration_s, inline, vehicle_sha256 = args
     check_vehicle_file(task, vehicle_sha256)
+    n_replicas = sum(n for n, _ in chunks)
 
     def ticks(k: int, _lateness) -> None:
         report(k * task.dt_s * n_replicas)
 
     with noise.drawn_inline() if inline else contextlib.nullcontext():  # every core runs a chunk
-        out = run(task, pilot, n_replicas=n_replicas, seed=seed, duration_s=duration_s, progress=ticks)
-    if out.stopped_by is not None:  # the batch ends as interrupted
-        raise Interrupted(out.stopped_by)
-    return out.scores
+        outs = run_together(task, pilot, chunks=chunks, duration_s=duration_s, progress=ticks)
+    stopped = [out.stopped_by for out in outs if out.stopped_by is not None]
+    if stopped:  # the batch ends as interrupted
+        raise Interrupted(stopped[0])
+    return concatenate([out.scores for out in outs])
 
 
 def file_sha256(path: Path) -> str:
@@ -214,14 +241,17 @@ def chunk_sizes(n_replicas: int, chunks: int) -> list[int]:
 
 
 def chunk_jobs(task: Task, pilot: Pilot, n_replicas: int, seed: int, duration_s: float,
-               chunks: int) -> list[executors.Job]:
+               chunks: int, together: int = 1) -> list[executors.Job]:
     """An unlogged batch as seeded chunks: chunk i of several seeded by SeedSequence(seed).spawn(chunks)[i], a
-    single chunk by the plain seed. Results depend on (seed, chunks) only, wherever the chunks run."""
+    single chunk by the plain seed; a job holds `together` consecutive chunks (`run_together`: side by side where
+    the fused loop pays, which is faster than one after another, fewer products for the same replicas). Results
+    depend on (seed, chunks) only, and on `together` only to rounding, wherever the chunks run."""
     sizes = chunk_sizes(n_replicas, chunks)
     seeds = [seed] if len(sizes) == 1 else np.random.SeedSequence(seed).spawn(len(sizes))
-    shared, sha256 = (task, pilot), file_sha256(task.vehicle_path)
-    return [executors.Job(_chunk, shared, (n, s, duration_s, len(sizes) > 1, sha256), n * duration_s)
-            for n, s in zip(sizes, seeds)]
+    shared, sha256, pairs = (task, pilot), file_sha256(task.vehicle_path), list(zip(sizes, seeds))
+    groups = [tuple(pairs[i:i + together]) for i in range(0, len(pairs), max(1, together))]
+    return [executors.Job(_chunk, shared, (group, duration_s, len(sizes) > 1, sha256),
+                          sum(n for n, _ in group) * duration_s) for group in groups]
 
 
 def run_scores(task: Task, pilot: Pilot, *, n_replicas: int, seed: int, duration_s: float,

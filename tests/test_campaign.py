@@ -20,7 +20,7 @@ from simpilot import cli, executors
 from simpilot.campaigns import Campaign, parse_sweep, prepare, run_campaign
 from simpilot.errors import ConfigError, SimulationError
 from simpilot.results_table import ResultsTable
-from simpilot.runner import chunk_jobs, run_scores
+from simpilot.runner import chunk_jobs, concatenate, run_scores
 from simpilot.task import load_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -219,6 +219,24 @@ def test_a_chunk_refuses_a_vehicle_file_changed_since_its_batch_began(tmp_path):
     (tmp_path / "ks_element.toml").write_text((tmp_path / "ks_element.toml").read_text() + "\n# edited\n")
     with pytest.raises(ConfigError, match="ks_element.toml is not the file the batch began with"):
         executors.Embedded(1).run(jobs, "chunk")
+
+
+def test_chunks_sharing_a_job_give_their_own_scores_to_rounding():
+    """`chunk_jobs(..., together=2)`: five chunks in three jobs of their replica-seconds, flown side by side, give
+    the five one-chunk jobs' scores replica by replica to rounding, in the same order."""
+    task = load_task(LAB, "filtered_noise")
+    pilot = task.make_pilot("ocm")
+
+    def scores(jobs):
+        return concatenate([job.fn(job.shared, job.args, lambda done: None) for job in jobs])
+
+    alone, paired = (chunk_jobs(task, pilot, 9, 3, 6.0, 5, together=k) for k in (1, 2))
+    assert len(alone) == 5 and [job.work for job in paired] == [24.0, 24.0, 6.0]  # chunks of 2, 2, 2, 2 and 1
+    expected, got = scores(alone), scores(paired)
+    assert got.keys() == expected.keys() == set(task.scores)
+    for name in task.scores:
+        assert len(got[name]) == 9 and len(set(got[name])) == 9
+        np.testing.assert_allclose(got[name], expected[name], rtol=1e-12, atol=0)
 
 
 def test_a_dask_worker_with_other_versions_is_one_error():

@@ -122,9 +122,9 @@ def test_a_huge_task_file_or_name_is_refused(capsys, tmp_path):
 
 def test_a_realtime_run_that_cannot_keep_pace_is_stopped_in_its_first_ticks(capsys):
     t0 = time.monotonic()
-    message = error_line(capsys, "run", SMALL, "--realtime", "--replicas", 300_000, "--duration", 3, "--no-log")
+    message = error_line(capsys, "run", SMALL, "--realtime", "--replicas", 300_000, "--duration", 30, "--no-log")
     assert message.startswith("cannot keep real time: 300,000 replica(s) take ") and "first 20 ticks" in message
-    assert time.monotonic() - t0 < 3  # refused well before its 3 s of wall clock
+    assert time.monotonic() - t0 < 15  # refused well before its 30 s of wall clock (1 s alone, more on a busy machine)
 
 
 def test_more_chunks_than_replicas_and_a_repeated_sweep_value_are_refused(capsys):

@@ -191,6 +191,91 @@ def test_the_hover_comparisons_batches_are_fused():
     assert 35 < calls < 70  # 46
 
 
+def batches_flown(loop, task, sizes, seeds, together, duration):
+    """Each batch's (signals, scores) of `sizes` replicas seeded by `seeds`, by `Loop.run_together` or by one `run`
+    per batch, and the replicas every reset of the fused system was for."""
+    resets, reset = [], FusedSystem.reset
+
+    def spied(self, n_replicas, span_ticks):
+        resets.append(n_replicas)
+        reset(self, n_replicas, span_ticks)
+
+    sinks = [(Recorder(linear_signals(task)), ScoreAccumulator(task.scores, task.signals, 50)) for _ in sizes]
+    batches = [(n, seed, batch_sinks) for n, seed, batch_sinks in zip(sizes, seeds, sinks)]
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(FusedSystem, "reset", spied)
+        if together:
+            results = loop.run_together(batches, duration_s=duration)
+        else:
+            results = [loop.run(n_replicas=n, seed=seed, duration_s=duration, sinks=s) for n, seed, s in batches]
+    assert [r.n_replicas for r in results] == list(sizes)
+    assert {r.n_ticks for r in results} == {round(duration / task.dt_s)}
+    return [(np.array(recorder.frames), scores.results()) for recorder, scores in sinks], resets
+
+
+@pytest.mark.parametrize("path", [SMALL, HOVER], ids=["lab-filtered-noise", "hover-sines-and-noise"])
+def test_batches_flown_side_by_side_are_their_own_runs_to_rounding(path, monkeypatch):
+    """`Loop.run_together`: batches of their own sizes and seeds flown as one fused batch (one reset for all their
+    replicas), the disturbance's and the OCM's noises drawn by copies of the blocks from each batch's seed, give each
+    batch's sinks its own run's signals and scores to 1e-12; a loop that does not fuse flies them one after another,
+    with its runs' numbers exactly."""
+    task, sizes, seeds = load_task(path), (3, 1, 2), np.random.SeedSequence(4).spawn(3)
+    loop = make_loop(task, "ocm")
+    together, resets = batches_flown(loop, task, sizes, seeds, True, 1.0)
+    alone, alone_resets = batches_flown(loop, task, sizes, seeds, False, 1.0)
+    assert resets == [sum(sizes)] and alone_resets == list(sizes)
+    for (signals, scores), (reference, reference_scores) in zip(together, alone):
+        assert signals.shape == reference.shape and np.any(reference)
+        assert np.max(np.abs(signals - reference)) <= 1e-12 * np.max(np.abs(reference))
+        assert scores.keys() == set(task.scores)
+        for name in task.scores:
+            np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-12, atol=0)
+    assert not np.allclose(together[0][0][:, 0], together[2][0][:, 0])  # every batch has its own draws
+    monkeypatch.setattr(simpilot.loop, "fuse", lambda *args: None)
+    generic = make_loop(task, "ocm")
+    one_by_one, no_resets = batches_flown(generic, task, sizes, seeds, True, 1.0)
+    expected, _ = batches_flown(generic, task, sizes, seeds, False, 1.0)
+    assert not no_resets
+    for (signals, scores), (reference, reference_scores) in zip(one_by_one, expected):
+        np.testing.assert_array_equal(signals, reference)
+        for name in task.scores:
+            np.testing.assert_array_equal(scores[name], reference_scores[name])
+
+
+def test_batches_that_do_not_pay_or_read_other_signals_fly_one_after_another(task):
+    """The largest batch decides whether fusing pays (the F-14 crossover: to 1,684 replicas); sinks of the batches
+    reading other signals take one run each."""
+    loop, resets, reset = make_loop(task, "crossover"), [], FusedSystem.reset
+
+    def spied(self, n_replicas, span_ticks):
+        resets.append(n_replicas)
+        reset(self, n_replicas, span_ticks)
+
+    def scores():
+        return (ScoreAccumulator(task.scores, task.signals, 0),)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(FusedSystem, "reset", spied)
+        loop.run_together([(1000, 0, scores()), (1000, 1, scores())], duration_s=0.02)
+        assert resets == [2000]
+        results = loop.run_together([(2000, 0, scores()), (10, 1, scores())], duration_s=0.02)
+        assert resets == [2000, 10] and [r.n_replicas for r in results] == [2000, 10]  # the 2,000 generic
+        loop.run_together([(2, 0, (Recorder(["mu_error_deg"]),)), (2, 1, (Recorder(["lambda_deg"]),))],
+                          duration_s=0.02)
+        assert resets == [2000, 10, 2, 2]
+
+
+def test_a_stop_ends_batches_flown_together_or_one_after_another(task):
+    """Asked for during tick 123 of the first batch: side by side, every batch ends at 2 s; one after another (their
+    sinks read other signals), the first ends there and the next before its first tick."""
+    loop = make_loop(task, "crossover")
+    for other, ticks in (("mu_error_deg", [200, 200]), ("lambda_deg", [200, 0])):
+        stopper, second = Recorder(["mu_error_deg"], stop_at=123, loop=loop), Recorder([other])
+        results = loop.run_together([(2, 0, (stopper,)), (3, 1, (second,))], duration_s=10.0)
+        assert [r.n_ticks for r in results] == ticks and {r.status for r in results} == {"interrupted"}
+        assert len(stopper.ticks) == 200 and len(second.ticks) == ticks[1]
+
+
 def test_one_draw_of_many_ticks_is_the_draws_tick_by_tick():
     """numpy fills standard_normal in C order from one stream: (T, n, w) at once equals T draws of (n, w), so that a
     fused run can take a span of the OCM's noises at once (`NoiseSource.take`)."""

@@ -133,7 +133,7 @@ def run_sweep(path: Path, delays=DELAYS_S, pilots=PILOTS, displays=tuple(DISPLAY
     flown = [c for c in cases if c.plan is not None]
     mc_jobs, owners = [], []
     for c in flown:
-        js = chunk_jobs(c.plan.task, c.plan.pilot, replicas, SEED, c.plan.duration_s, CHUNKS)
+        js = chunk_jobs(c.plan.task, c.plan.pilot, replicas, SEED, c.plan.duration_s, CHUNKS, together=CHUNKS)
         mc_jobs += js
         owners += [c] * len(js)
     parts = ex.run(mc_jobs, "Monte Carlo")

@@ -166,7 +166,7 @@ def fly_conditions(path: Path, cases: list[Case], replicas: int) -> None:
             continue
         for kind in ("filtered_noise", "sum_of_sines") if c.condition.ship else ("filtered_noise",):
             task = load_task(path, kind, c.condition.variant, {"task.run_in_s": c.plan.task.run_in_s})
-            js = chunk_jobs(task, c.plan.pilot, replicas, SEED, c.plan.duration_s, CHUNKS)
+            js = chunk_jobs(task, c.plan.pilot, replicas, SEED, c.plan.duration_s, CHUNKS, together=CHUNKS)
             mc_jobs += js
             owners += [(c, kind)] * len(js)
     parts = executors.current().run(mc_jobs, "Monte Carlo")
