@@ -193,7 +193,7 @@ def run_together(task: Task, pilot: Pilot, *, chunks: Sequence[tuple[int, int | 
 
 
 def _chunk(shared: tuple[Task, Pilot], args: tuple, report: Callable[[float], None]) -> dict[str, np.ndarray]:
-    """A job of `chunk_jobs`: its unlogged chunks' per-replica scores, one chunk after another (`run_together`;
+    """A job of `chunk_jobs`: its unlogged chunks' per-replica scores in chunk order (flown by `run_together`,
     their memory checked where they run), its replica-seconds to `report`."""
     task, pilot = shared
     chunks, duration_s, inline, vehicle_sha256 = args
@@ -243,13 +243,14 @@ def chunk_sizes(n_replicas: int, chunks: int) -> list[int]:
 def chunk_jobs(task: Task, pilot: Pilot, n_replicas: int, seed: int, duration_s: float,
                chunks: int, together: int = 1) -> list[executors.Job]:
     """An unlogged batch as seeded chunks: chunk i of several seeded by SeedSequence(seed).spawn(chunks)[i], a
-    single chunk by the plain seed; a job holds `together` consecutive chunks (`run_together`: side by side where
-    the fused loop pays, which is faster than one after another, fewer products for the same replicas). Results
-    depend on (seed, chunks) only, and on `together` only to rounding, wherever the chunks run."""
+    single chunk by the plain seed; a job holds `together` (at least 1) consecutive chunks (`run_together`: side by
+    side where the fused loop pays, which is faster than one after another, fewer products for the same replicas).
+    Results depend on (seed, chunks) only, and on `together` only to rounding, wherever the chunks run."""
     sizes = chunk_sizes(n_replicas, chunks)
     seeds = [seed] if len(sizes) == 1 else np.random.SeedSequence(seed).spawn(len(sizes))
     shared, sha256, pairs = (task, pilot), file_sha256(task.vehicle_path), list(zip(sizes, seeds))
-    groups = [tuple(pairs[i:i + together]) for i in range(0, len(pairs), max(1, together))]
+    per_job = max(1, together)
+    groups = [tuple(pairs[i:i + per_job]) for i in range(0, len(pairs), per_job)]
     return [executors.Job(_chunk, shared, (group, duration_s, len(sizes) > 1, sha256),
                           sum(n for n, _ in group) * duration_s) for group in groups]
 

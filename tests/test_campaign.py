@@ -232,6 +232,7 @@ def test_chunks_sharing_a_job_give_their_own_scores_to_rounding():
 
     alone, paired = (chunk_jobs(task, pilot, 9, 3, 6.0, 5, together=k) for k in (1, 2))
     assert len(alone) == 5 and [job.work for job in paired] == [24.0, 24.0, 6.0]  # chunks of 2, 2, 2, 2 and 1
+    assert len(chunk_jobs(task, pilot, 9, 3, 6.0, 5, together=0)) == 5  # a job holds a chunk at least
     expected, got = scores(alone), scores(paired)
     assert got.keys() == expected.keys() == set(task.scores)
     for name in task.scores:
