@@ -191,19 +191,25 @@ def test_the_hover_comparisons_batches_are_fused():
     assert 35 < calls < 70  # 46
 
 
-def batches_flown(loop, task, sizes, seeds, together, duration):
-    """Each batch's (signals, scores) of `sizes` replicas seeded by `seeds`, by `Loop.run_together` or by one `run`
-    per batch, and the replicas every reset of the fused system was for."""
+def resets_seen(patch) -> list[int]:
+    """The replicas of every reset of a fused system from now on (`patch`: a pytest MonkeyPatch)."""
     resets, reset = [], FusedSystem.reset
 
     def spied(self, n_replicas, span_ticks):
         resets.append(n_replicas)
         reset(self, n_replicas, span_ticks)
 
+    patch.setattr(FusedSystem, "reset", spied)
+    return resets
+
+
+def batches_flown(loop, task, sizes, seeds, together, duration):
+    """Each batch's (signals, scores) of `sizes` replicas seeded by `seeds`, by `Loop.run_together` or by one `run`
+    per batch, and the replicas every reset of the fused system was for."""
     sinks = [(Recorder(linear_signals(task)), ScoreAccumulator(task.scores, task.signals, 50)) for _ in sizes]
     batches = [(n, seed, batch_sinks) for n, seed, batch_sinks in zip(sizes, seeds, sinks)]
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(FusedSystem, "reset", spied)
+        resets = resets_seen(patch)
         if together:
             results = loop.run_together(batches, duration_s=duration)
         else:
@@ -245,21 +251,17 @@ def test_batches_flown_side_by_side_are_their_own_runs_to_rounding(path, monkeyp
 def test_batches_that_do_not_pay_or_read_other_signals_fly_one_after_another(task):
     """The largest batch decides whether fusing pays (the F-14 crossover: to 1,684 replicas); sinks of the batches
     reading other signals take one run each."""
-    loop, resets, reset = make_loop(task, "crossover"), [], FusedSystem.reset
-
-    def spied(self, n_replicas, span_ticks):
-        resets.append(n_replicas)
-        reset(self, n_replicas, span_ticks)
+    loop = make_loop(task, "crossover")
 
     def scores():
         return (ScoreAccumulator(task.scores, task.signals, 0),)
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(FusedSystem, "reset", spied)
+        resets = resets_seen(patch)
         loop.run_together([(1000, 0, scores()), (1000, 1, scores())], duration_s=0.02)
         assert resets == [2000]
         results = loop.run_together([(2000, 0, scores()), (10, 1, scores())], duration_s=0.02)
-        assert resets == [2000, 10] and [r.n_replicas for r in results] == [2000, 10]  # the 2,000 generic
+        assert resets == [2000, 10] and [r.n_replicas for r in results] == [2000, 10]  # the 2,000 generic, the 10 fused
         loop.run_together([(2, 0, (Recorder(["mu_error_deg"]),)), (2, 1, (Recorder(["lambda_deg"]),))],
                           duration_s=0.02)
         assert resets == [2000, 10, 2, 2]
