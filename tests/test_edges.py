@@ -121,10 +121,13 @@ def test_a_huge_task_file_or_name_is_refused(capsys, tmp_path):
 
 
 def test_a_realtime_run_that_cannot_keep_pace_is_stopped_in_its_first_ticks(capsys):
+    """300,000 replicas of the OCM (about 85 ms a tick here, against the 10 ms tick; the crossover's 14 ms was within
+    the 10 ticks of lateness allowed on a fast hour, and ran to its end)."""
     t0 = time.monotonic()
-    message = error_line(capsys, "run", SMALL, "--realtime", "--replicas", 300_000, "--duration", 30, "--no-log")
+    message = error_line(capsys, "run", SMALL, "--realtime", "--replicas", 300_000, "--duration", 30, "--no-log",
+                         "--pilot", "ocm")
     assert message.startswith("cannot keep real time: 300,000 replica(s) take ") and "first 20 ticks" in message
-    assert time.monotonic() - t0 < 15  # refused well before its 30 s of wall clock (1 s alone, more on a busy machine)
+    assert time.monotonic() - t0 < 15  # refused well before its 30 s of wall clock (2 s alone, more on a busy machine)
 
 
 def test_more_chunks_than_replicas_and_a_repeated_sweep_value_are_refused(capsys):
