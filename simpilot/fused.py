@@ -26,6 +26,11 @@ span's records within SPAN_BYTES: the disturbance's outputs and the pilot's nois
 and the sinks receive its signals as one block. Only the grouping of the additions differs from the generic loop:
 the numbers agree to rounding. In a large batch the tiles' zeros cost more than the generic loop's calls per tick
 (`FusedSystem.pays`).
+
+Around a vehicle that has no exact discrete map (JSBSim's), the pilot's map, its displays' and the sink signals'
+combinations still fold into one product per tick for the pilot and one for the signals (`AroundSystem`), with the
+vehicle's outputs entering each tick; they are dense (the JSBSim A-4's OCM: 212 x 226), so this pays for a few
+replicas only.
 """
 
 from __future__ import annotations
@@ -402,3 +407,64 @@ def _windows(tape: np.ndarray, first: int, count: int, ticks: int) -> np.ndarray
     on, one tick further each: a read-only view (count, ticks n_roots, n_replicas)."""
     _, n_roots, n = tape.shape
     return np.lib.stride_tricks.as_strided(tape[first:], (count, ticks * n_roots, n), tape.strides, writeable=False)
+
+
+#: the numpy calls a tick around the vehicle makes in place of the blocks' (`AroundSystem.pays`): the vehicle's
+#: outputs into the record, the product, the controls held, and the sinks' operand (three copies) and product
+AROUND_CALLS = 7
+
+
+def fuse_around(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Plan, recorded: Plan | None,
+                inputs: Sequence[str], dt: float) -> "AroundSystem | None":
+    """The pilot, its displays and the sink signals as one system around a vehicle that has no exact discrete map
+    (`AroundSystem`), or None when a block does not offer what that needs (`blocks.SpanDisturbance`,
+    `blocks.LinearPilot` at the loop's dt) or a plan has a root sum of squares; the plans bound as for `fuse`."""
+    system = getattr(pilot, "discrete_system", None)
+    if system is None or getattr(pilot, "dt", None) != dt or getattr(disturbance, "outputs_over", None) is None:
+        return None
+    offsets = getattr(pilot, "display_offsets", None) if pilot.displays else np.zeros(0)
+    P = system()
+    if offsets is None or (P.noise_inputs and getattr(pilot, "noises", None) is None):
+        return None
+    maps = [displays.linear_map(), None if recorded is None else recorded.linear_map()]
+    if maps[0] is None or (recorded is not None and maps[1] is None):
+        return None
+    to_inputs = np.zeros((len(inputs), len(pilot.controls)))  # the pilot's controls among the vehicle's inputs
+    to_inputs[[list(inputs).index(c) for c in pilot.controls], np.arange(len(pilot.controls))] = 1.0
+    return AroundSystem(P, maps, to_inputs, np.asarray(offsets, float))
+
+
+class AroundSystem:
+    """The linear blocks around a vehicle that is not linear: with the vehicle's observed outputs y[k] (seeing the
+    controls held since the last tick), the disturbance's outputs e[k] and the pilot's unit noises n[k], the
+    displays d = V_d y + W_d e + U_d u[k-1] - y0_p enter the pilot's map (`discrete_system`), so that
+
+        [x_p[k+1]; u[k]] = F [x_p; u[k-1]; y; e; n; 1][k],    signals[k] = S [u[k]; y'[k]; e[k]]
+
+    (y' the vehicle's outputs seeing u[k]): one product per tick for the pilot and its displays, one for the sinks'
+    signals, the vehicle stepped as it is. Dense products, so fewer replicas than in `FusedSystem` pay."""
+
+    def __init__(self, P: DiscreteSystem, maps, to_inputs: np.ndarray, offsets: np.ndarray):
+        (V_d, W_d, U_d), sink_map = maps
+        n_p, m, ny, n_y, n_e = P.n_states, to_inputs.shape[1], len(offsets), V_d.shape[1], W_d.shape[1]
+        into = np.vstack([np.hstack([P.Phi, P.G[:, :ny]]), np.hstack([P.C, P.D[:, :ny]])])  # [x_p'; u] of [x_p; d]
+        F = np.zeros((n_p + m, n_p + m + n_y + n_e + P.noise_inputs + 1))
+        F[:, :n_p] = into[:, :n_p]
+        F[:, n_p:n_p + m + n_y + n_e] = into[:, n_p:] @ np.hstack([U_d @ to_inputs, V_d, W_d])
+        F[:, n_p + m + n_y + n_e:-1] = np.vstack([P.G[:, ny:], P.D[:, ny:]])
+        F[:, -1] = -(into[:, n_p:] @ offsets)
+        self.step_matrix = F
+        #: the sinks' signals over [u; y'; e] (None: no sink reads a signal)
+        self.sink_matrix = None if sink_map is None else np.hstack([sink_map[2] @ to_inputs, sink_map[0], sink_map[1]])
+        self.noise_inputs = P.noise_inputs
+        at = np.cumsum([0, n_p, m, n_y, n_e, P.noise_inputs, 1])
+        #: the rows of a tick's record [x_p; u[k-1]; y; e; n; 1], and of the next tick's that the product writes
+        self.rows = {name: slice(a, b) for name, a, b in zip(("x_p", "u", "y", "e", "n", "one"), at[:-1], at[1:])}
+        self.rows["state"] = slice(0, n_p + m)
+
+    def pays(self, n_replicas: int, replaced_calls: int) -> bool:
+        """Whether n_replicas are faster around the vehicle than block by block, the blocks' part of a generic tick
+        making `replaced_calls` Python calls (`calls_per_tick`): the products' multiply-adds and AROUND_CALLS calls
+        within CALL_MACS per call replaced."""
+        products = self.step_matrix.size + (0 if self.sink_matrix is None else self.sink_matrix.size)
+        return n_replicas * products + AROUND_CALLS * CALL_MACS <= replaced_calls * CALL_MACS

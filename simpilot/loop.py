@@ -37,6 +37,12 @@ takes ticks one by one); its sinks always see whole ticks. Batches of their own 
 can be flown side by side as one fused batch (`Loop.run_together`), each with its own run's draws: a tick's
 products then cover all their replicas at once, which is faster than a run per batch (the hover OCM's chunks of
 50, condition 12: 1.44 us per replica-tick two side by side, 1.67 us one after the other).
+
+A headless run whose vehicle has no exact discrete map (JSBSim's; a linear vehicle with forcings of its own) but
+whose pilot, disturbance and plans would fuse is flown around the vehicle instead (`fused.AroundSystem`: the
+pilot and its displays one product per tick, the sink signals another, the vehicle stepped as it is; the same
+numbers to rounding, ticks, checks, progress and stops as here) where its dense products pay against the calls of
+the blocks they replace (`AroundSystem.pays`: the JSBSim A-4's OCM up to 4 replicas); `around` is then that system.
 """
 
 from __future__ import annotations
@@ -56,7 +62,7 @@ import numpy as np
 from . import noise
 from .blocks import Disturbance, Pilot, Sink, Stream, Vehicle, check_divergence
 from .errors import ConfigError, SimulationError
-from .fused import GENERIC_CALLS_AT_LEAST, FusedSystem, calls_per_tick, fuse
+from .fused import GENERIC_CALLS_AT_LEAST, AroundSystem, FusedSystem, calls_per_tick, fuse, fuse_around
 from .signals import SignalMap, column_index
 
 #: the signals that end a run at a tick boundary instead of killing it
@@ -199,6 +205,10 @@ class Loop:
         self.fused: FusedSystem | None = None
         self._fusions: dict[tuple, FusedSystem | None] = {}
         self._generic_calls: dict[tuple, int] = {}  # the Python calls of a generic tick (`fused.calls_per_tick`)
+        #: the system the last run stepped around its vehicle (`fused.AroundSystem`), or None
+        self.around: AroundSystem | None = None
+        self._arounds: dict[tuple, AroundSystem | None] = {}
+        self._replaced_calls: dict[tuple, int] = {}  # the calls of the blocks' part of a generic tick
 
     def request_stop(self, signum: int | None = None) -> None:
         """Ask the loop to end after the current tick, a fused run at the next whole simulated second (what
@@ -295,6 +305,8 @@ class Loop:
                 lambda n: self._counted_ticks(n, displays_plan, sinks_plan, sink_names, exogenous))
         generic_calls = self._generic_calls.get(key, GENERIC_CALLS_AT_LEAST)
         self.fused = fusion if fusion is not None and fusion.pays(largest, generic_calls) else None
+        self.around = None if realtime or fusion is not None or len(batches) > 1 else self._around_for(
+            key, largest, displays_plan, sinks_plan)
         if len(batches) > 1 and (self.fused is None or any(_reads(b[2]) != _reads(sinks) for b in batches)):
             results = []
             for batch in batches:  # after one is stopped, the others end before their first tick
@@ -320,7 +332,10 @@ class Loop:
                     sink.start(Stream(names, tuple(units[name] for name in names), n, self.dt))
                     records.append((sink, cols, slice(at, at + n) if len(batches) > 1 else slice(None)))
                 at += n
-            if self.fused is None:
+            if self.around is not None:
+                k = self._around(n_ticks, at, displays_plan, sink_names, exogenous,
+                                 [(sink, cols) for sink, cols, _ in records], progress)
+            elif self.fused is None:
                 k = self._ticks(n_ticks, at, displays_plan, sinks_plan, sink_names, exogenous,
                                 [(sink, cols) for sink, cols, _ in records], progress, lateness)
             else:
@@ -332,6 +347,35 @@ class Loop:
         timing = Timing(self.dt, lateness[:k], scheduling) if realtime else None
         status = "completed" if k == n_ticks else "interrupted"
         return [RunResult(status, k, n, self.dt, timing, None if k == n_ticks else stopped_by) for n, _, _ in batches]
+
+    def _around_for(self, key, n_replicas, displays_plan, sinks_plan) -> AroundSystem | None:
+        """The system around the vehicle (`fused.fuse_around`) when it pays for n_replicas, else None."""
+        if key not in self._arounds:
+            self._arounds[key] = fuse_around(self.vehicle, self.disturbance, self.pilot, displays_plan, sinks_plan,
+                                             tuple(s.name for s in self.vehicle.input_signals), self.dt)
+        around = self._arounds[key]
+        if around is None:
+            return None
+        if key not in self._replaced_calls:
+            n_outputs = around.rows["y"].stop - around.rows["y"].start
+            self._replaced_calls[key] = calls_per_tick(
+                lambda n: self._replaced_ticks(n, displays_plan, sinks_plan, n_outputs))
+        return around if around.pays(n_replicas, self._replaced_calls[key]) else None
+
+    def _replaced_ticks(self, n_ticks, displays_plan, sinks_plan, n_outputs) -> None:
+        """n_ticks of the blocks' part of a generic tick, which a run around the vehicle replaces (the disturbance's
+        outputs and advance, the plans, the pilot's step), at one replica from the blocks reset by a generator of its
+        own and the vehicle's outputs at zero: what `fused.calls_per_tick` counts (the run resets them again)."""
+        rng = np.random.default_rng(0)
+        self.disturbance.reset(rng, 1)
+        self.pilot.reset(rng, 1)
+        y, u = np.zeros((1, n_outputs)), np.zeros((1, len(self.vehicle.input_signals)))
+        for _ in range(n_ticks):
+            forcing = self.disturbance.outputs()
+            self.pilot.step(displays_plan.evaluate(y, forcing, u))
+            if sinks_plan is not None:
+                sinks_plan.evaluate(y, forcing, u)
+            self.disturbance.advance()
 
     def _counted_ticks(self, n_ticks, displays_plan, sinks_plan, sink_names, exogenous) -> None:
         """n_ticks of the generic loop at one replica from the blocks reset by a generator of its own, no sink fed: what
@@ -397,6 +441,56 @@ class Loop:
             advance_vehicle(u, w)
             advance_disturbance()
             k += 1
+        return k
+
+    def _around(self, n_ticks, n_replicas, displays_plan, sink_names, exogenous, records, progress) -> int:
+        """The run around the vehicle (`fused.AroundSystem`), tick by tick as the generic loop, with its checks,
+        progress and stops; the disturbance's outputs and the pilot's noises come a simulated second at a time.
+        Returns the ticks run."""
+        around, vehicle, disturbance, pilot = self.around, self.vehicle, self.disturbance, self.pilot
+        rows, F, S, check_every = around.rows, around.step_matrix, around.sink_matrix, self._check_every
+        R = np.zeros((check_every + 1, rows["one"].stop, n_replicas))  # a second's records [x_p; u; y; e; n; 1]
+        R[:, rows["one"]] = 1.0
+        held = np.zeros((n_replicas, len(vehicle.input_signals)))
+        no_exogenous, has_exogenous, control_cols = np.zeros((n_replicas, 0)), bool(self._exogenous), self._control_cols
+        m, n_y = rows["u"].stop - rows["u"].start, rows["y"].stop - rows["y"].start
+        operand = None if S is None else np.zeros((S.shape[1], n_replicas))  # [u; y'; e] of the sinks' signals
+        outputs, advance, dot = vehicle.outputs, vehicle.advance, np.dot
+        records = [(sink.record, cols) for sink, cols in records]
+        k = j = span = 0
+        while k < n_ticks and not self._stop:
+            if j == span:  # the next simulated second's disturbance outputs and noises
+                R[0, rows["state"]] = R[span, rows["state"]]
+                span, j = min(check_every, n_ticks - k), 0
+                R[:span, rows["e"]] = disturbance.outputs_over(span).transpose(0, 2, 1)
+                if around.noise_inputs:
+                    R[:span, rows["n"]] = pilot.noises(span).transpose(0, 2, 1)
+            record, after = R[j], R[j + 1]
+            forcing = record[rows["e"]].T
+            w = forcing[:, exogenous] if has_exogenous else no_exogenous
+            y = outputs(held, w)
+            record[rows["y"]] = y.T
+            checking = k % check_every == 0
+            if checking:
+                check_divergence(displays_plan.evaluate(y, forcing, held), pilot.displays, k * self.dt, "display")
+            dot(F, record, out=after[rows["state"]])
+            controls = after[rows["u"]].T
+            held[:, control_cols] = controls
+            if checking:
+                check_divergence(controls, pilot.controls, k * self.dt, "control")
+                if progress is not None:
+                    progress(k, None)
+            if operand is not None:
+                operand[:m] = after[rows["u"]]
+                operand[m:m + n_y] = outputs(held, w).T
+                operand[m + n_y:] = record[rows["e"]]
+                values = dot(S, operand).T
+                if checking:
+                    check_divergence(values, sink_names, k * self.dt)
+                for sink_record, cols in records:
+                    sink_record(k, values if cols is None else values[:, cols])
+            advance(held, w)
+            k, j = k + 1, j + 1
         return k
 
     def _spans(self, n_ticks, n_replicas, recording, sink_names, records, progress, copies) -> int:
