@@ -29,8 +29,8 @@ the numbers agree to rounding. In a large batch the tiles' zeros cost more than 
 
 Around a vehicle that has no exact discrete map (JSBSim's), the pilot's map, its displays' and the sink signals'
 combinations still fold into one product per tick for the pilot and one for the signals (`AroundSystem`), with the
-vehicle's outputs entering each tick; they are dense (the JSBSim A-4's OCM: 212 x 226), so this pays for a few
-replicas only.
+vehicle's outputs entering each tick; they are dense (the JSBSim A-4's OCM: 212 x 225), so this pays for one
+replica only.
 """
 
 from __future__ import annotations
@@ -464,7 +464,9 @@ class AroundSystem:
 
     def pays(self, n_replicas: int, replaced_calls: int) -> bool:
         """Whether n_replicas are faster around the vehicle than block by block, the blocks' part of a generic tick
-        making `replaced_calls` Python calls (`calls_per_tick`): the products' multiply-adds and AROUND_CALLS calls
-        within CALL_MACS per call replaced."""
+        making `replaced_calls` Python calls (`calls_per_tick`): one replica (BLAS's matrix-vector product; of 2 to 4
+        columns its matrix product is the slower), its products' multiply-adds and AROUND_CALLS calls within CALL_MACS
+        per call replaced. Measured here on the JSBSim A-4 with the OCM (20 calls replaced, a 212 x 225 product),
+        block by block / around per tick: 1.09x at 1 replica, 0.94x at 2, 0.93x at 4."""
         products = self.step_matrix.size + (0 if self.sink_matrix is None else self.sink_matrix.size)
-        return n_replicas * products + AROUND_CALLS * CALL_MACS <= replaced_calls * CALL_MACS
+        return n_replicas == 1 and products + AROUND_CALLS * CALL_MACS <= replaced_calls * CALL_MACS

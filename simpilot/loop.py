@@ -42,7 +42,8 @@ A headless run whose vehicle has no exact discrete map (JSBSim's; a linear vehic
 whose pilot, disturbance and plans would fuse is flown around the vehicle instead (`fused.AroundSystem`: the
 pilot and its displays one product per tick, the sink signals another, the vehicle stepped as it is; the same
 numbers to rounding, ticks, checks, progress and stops as here) where its dense products pay against the calls of
-the blocks they replace (`AroundSystem.pays`: the JSBSim A-4's OCM up to 4 replicas); `around` is then that system.
+the blocks they replace (`AroundSystem.pays`: at one replica, the JSBSim A-4's OCM 1.09x faster); `around` is then
+that system.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import simpilot.loop
+from simpilot.fused import AroundSystem
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
 from tests.conftest import ROOT, designed
@@ -34,7 +35,9 @@ def flown(task, pilot, n, generic=False, duration=2.0, **kw):
 
 
 @pytest.mark.parametrize("pilot,n", [("ocm", 1), ("ocm", 2), ("crossover", 1)])
-def test_a_run_around_the_vehicle_is_the_generic_loop_to_rounding(a4, pilot, n):
+def test_a_run_around_the_vehicle_is_the_generic_loop_to_rounding(a4, pilot, n, monkeypatch):
+    """Around at 2 replicas too, where it does not pay."""
+    monkeypatch.setattr(AroundSystem, "pays", lambda self, n_replicas, replaced_calls: True)
     loop, result, signals, scores, told = flown(a4, pilot, n)
     _, expected, reference, reference_scores, reference_told = flown(a4, pilot, n, generic=True)
     assert loop.fused is None and result == expected and told == reference_told == [(0, None), (100, None)]
@@ -54,10 +57,10 @@ def test_a_stop_ends_a_run_around_the_vehicle_after_its_tick(a4):
 
 
 def test_a_large_batch_flies_block_by_block(a4):
-    """The OCM's map around the A-4 (212 x 226, dense) against the blocks' part of a generic tick (its calls
-    counted once per loop): it pays at 1 replica, not at 50."""
+    """The OCM's map around the A-4 (212 x 225, dense) against the blocks' part of a generic tick (its calls
+    counted once per loop): it pays at 1 replica, not at 2 (measured 0.94x) or 50."""
     loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "ocm"), a4.signals, a4.dt_s)
-    for n, around in ((1, True), (50, False)):
+    for n, around in ((1, True), (2, False), (50, False)):
         loop.run(n_replicas=n, seed=0, duration_s=0.02, sinks=(ScoreAccumulator(a4.scores, a4.signals, 0),))
         assert (loop.around is not None) == around
     (calls,) = loop._replaced_calls.values()
@@ -76,6 +79,7 @@ def test_exogenous_inputs_and_display_offsets_around_a_vehicle_to_rounding(case,
     pilot = "crossover" if case == "gust" else "ocm"
     assert case == "gust" or np.any(designed(task, pilot).display_offsets)
     monkeypatch.setattr(simpilot.loop, "fuse", lambda *args: None)
+    monkeypatch.setattr(AroundSystem, "pays", lambda self, n_replicas, replaced_calls: True)
     _, result, signals, scores, _ = flown(task, pilot, 2)
     _, expected, reference, reference_scores, _ = flown(task, pilot, 2, generic=True)
     assert result == expected and np.any(reference)
