@@ -53,6 +53,7 @@ import copy
 import gc
 import os
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -355,7 +356,7 @@ class Loop:
             self._arounds[key] = fuse_around(self.vehicle, self.disturbance, self.pilot, displays_plan, sinks_plan,
                                              tuple(s.name for s in self.vehicle.input_signals), self.dt)
         around = self._arounds[key]
-        if around is None:
+        if around is None or not around.pays(n_replicas, sys.maxsize):  # not even against any count of calls
             return None
         if key not in self._replaced_calls:
             n_outputs = around.rows["y"].stop - around.rows["y"].start

@@ -60,9 +60,10 @@ def test_a_large_batch_flies_block_by_block(a4):
     """The OCM's map around the A-4 (212 x 225, dense) against the blocks' part of a generic tick (its calls
     counted once per loop): it pays at 1 replica, not at 2 (measured 0.94x) or 50."""
     loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "ocm"), a4.signals, a4.dt_s)
-    for n, around in ((1, True), (2, False), (50, False)):
+    for n, around in ((50, False), (2, False), (1, True)):
         loop.run(n_replicas=n, seed=0, duration_s=0.02, sinks=(ScoreAccumulator(a4.scores, a4.signals, 0),))
         assert (loop.around is not None) == around
+        assert bool(loop._replaced_calls) == around  # counted only where it can pay
     (calls,) = loop._replaced_calls.values()
     assert 10 < calls < 60  # 21
 
