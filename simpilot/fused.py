@@ -71,21 +71,15 @@ def fuse(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Pla
     has a root sum of squares. `displays` and `recorded` are the loop's plans bound to the vehicle's
     observed outputs and the disturbance's (`n_disturbance` of them, the vehicle's `exogenous` among
     them); `inputs` are the vehicle's inputs."""
-    realised, system = getattr(vehicle, "discrete_system", None), getattr(pilot, "discrete_system", None)
-    if realised is None or system is None or getattr(pilot, "dt", None) != dt \
-            or getattr(disturbance, "outputs_over", None) is None:
+    realised = getattr(vehicle, "discrete_system", None)
+    vs = None if realised is None else realised()
+    blocks = None if vs is None else _linear_blocks(disturbance, pilot, displays, recorded, inputs, dt)
+    if blocks is None:
         return None
-    offsets = getattr(pilot, "display_offsets", None) if pilot.displays else np.zeros(0)
-    vs, P = realised(), system()
-    if vs is None or offsets is None or (P.noise_inputs and getattr(pilot, "noises", None) is None):
-        return None
+    P, offsets, maps, to_inputs = blocks
     n_out, n_in, m = vs.system.C.shape[0], len(inputs), len(pilot.controls)
-    maps = [(np.zeros((0, n_out)), np.zeros((0, n_disturbance)), np.zeros((0, n_in))) if p is None else p.linear_map()
-            for p in (displays, recorded)]
-    if any(mp is None for mp in maps):
-        return None
-    to_inputs = np.zeros((n_in, m))  # the pilot's controls among the vehicle's inputs (the others stay at trim)
-    to_inputs[[list(inputs).index(c) for c in pilot.controls], np.arange(m)] = 1.0
+    maps = [(np.zeros((0, n_out)), np.zeros((0, n_disturbance)), np.zeros((0, n_in))) if mp is None else mp
+            for mp in maps]
     columns = np.arange(n_disturbance)[exogenous]
     to_exogenous = np.zeros((len(columns), n_disturbance))  # the vehicle's exogenous inputs among the outputs
     to_exogenous[np.arange(len(columns)), columns] = 1.0
@@ -93,6 +87,27 @@ def fuse(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Pla
     closed = feedback(plant, P, n_fed=m, n_seen=len(pilot.displays))
     return FusedSystem(closed, plant.n_states, vs.system.n_states, n_disturbance, constant, P.noise_inputs,
                        (len(pilot.displays), maps[1][0].shape[0], m), offsets)
+
+
+def _linear_blocks(disturbance: Disturbance, pilot: Pilot, displays: Plan, recorded: Plan | None,
+                   inputs: Sequence[str], dt: float):
+    """(P, display offsets, [displays' map, sinks' map], each None without its plan, the pilot's controls among the
+    vehicle's inputs)
+    of a pilot map at dt (`blocks.LinearPilot`, its noises), a disturbance over spans (`blocks.SpanDisturbance`)
+    and plans of linear combinations (`signals.Plan.linear_map`); None when one of them is not so."""
+    system = getattr(pilot, "discrete_system", None)
+    if system is None or getattr(pilot, "dt", None) != dt or getattr(disturbance, "outputs_over", None) is None:
+        return None
+    offsets = getattr(pilot, "display_offsets", None) if pilot.displays else np.zeros(0)
+    P = system()
+    if offsets is None or (P.noise_inputs and getattr(pilot, "noises", None) is None):
+        return None
+    maps = [None if plan is None else plan.linear_map() for plan in (displays, recorded)]
+    if any(plan is not None and mp is None for plan, mp in zip((displays, recorded), maps)):
+        return None
+    to_inputs = np.zeros((len(inputs), len(pilot.controls)))  # the pilot's controls among the vehicle's inputs
+    to_inputs[[list(inputs).index(c) for c in pilot.controls], np.arange(len(pilot.controls))] = 1.0
+    return P, np.asarray(offsets, float), maps, to_inputs
 
 
 def calls_per_tick(run: Callable[[int], object]) -> int:
@@ -418,20 +433,10 @@ def fuse_around(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displa
                 inputs: Sequence[str], dt: float) -> "AroundSystem | None":
     """The pilot, its displays and the sink signals as one system around a vehicle that has no exact discrete map
     (`AroundSystem`), or None when a block does not offer what that needs (`blocks.SpanDisturbance`,
-    `blocks.LinearPilot` at the loop's dt) or a plan has a root sum of squares; the plans bound as for `fuse`."""
-    system = getattr(pilot, "discrete_system", None)
-    if system is None or getattr(pilot, "dt", None) != dt or getattr(disturbance, "outputs_over", None) is None:
-        return None
-    offsets = getattr(pilot, "display_offsets", None) if pilot.displays else np.zeros(0)
-    P = system()
-    if offsets is None or (P.noise_inputs and getattr(pilot, "noises", None) is None):
-        return None
-    maps = [displays.linear_map(), None if recorded is None else recorded.linear_map()]
-    if maps[0] is None or (recorded is not None and maps[1] is None):
-        return None
-    to_inputs = np.zeros((len(inputs), len(pilot.controls)))  # the pilot's controls among the vehicle's inputs
-    to_inputs[[list(inputs).index(c) for c in pilot.controls], np.arange(len(pilot.controls))] = 1.0
-    return AroundSystem(P, maps, to_inputs, np.asarray(offsets, float))
+    `blocks.LinearPilot` at the loop's dt), a plan has a root sum of squares or the pilot has no displays; the
+    plans bound as for `fuse`."""
+    blocks = _linear_blocks(disturbance, pilot, displays, recorded, inputs, dt)
+    return None if blocks is None or blocks[2][0] is None else AroundSystem(*blocks)
 
 
 class AroundSystem:
@@ -444,7 +449,7 @@ class AroundSystem:
     (y' the vehicle's outputs seeing u[k]): one product per tick for the pilot and its displays, one for the sinks'
     signals, the vehicle stepped as it is. Dense products, so fewer replicas than in `FusedSystem` pay."""
 
-    def __init__(self, P: DiscreteSystem, maps, to_inputs: np.ndarray, offsets: np.ndarray):
+    def __init__(self, P: DiscreteSystem, offsets: np.ndarray, maps, to_inputs: np.ndarray):
         (V_d, W_d, U_d), sink_map = maps
         n_p, m, ny, n_y, n_e = P.n_states, to_inputs.shape[1], len(offsets), V_d.shape[1], W_d.shape[1]
         into = np.vstack([np.hstack([P.Phi, P.G[:, :ny]]), np.hstack([P.C, P.D[:, :ny]])])  # [x_p'; u] of [x_p; d]
