@@ -52,9 +52,10 @@ def wait_for_ticks(partial, min_bytes=150_000, timeout=60):
 @pytest.fixture(scope="module")
 def uncut(tmp_path_factory):
     """The uninterrupted run every cut run must be a prefix of (same seed; the signals do not depend on the
-    duration): 300 s, several times what a cut run reaches before its kill."""
+    duration): as long as the cut runs (the fused run logs about 70,000 ticks a second here, so a kill 0.3 s after
+    the first chunks once came at tick 32,202, past a 300 s run's end)."""
     folder = tmp_path_factory.mktemp("uncut")
-    proc = simpilot("run", SMALL, "--duration", "300", "--seed", 4, "--log", "full.mcap", cwd=folder)
+    proc = simpilot("run", SMALL, "--duration", LONG_S, "--seed", 4, "--log", "full.mcap", cwd=folder)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     return read_log(folder / "full.mcap")
