@@ -78,8 +78,8 @@ def fuse(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Pla
         return None
     P, offsets, maps, to_inputs = blocks
     n_out, n_in, m = vs.system.C.shape[0], len(inputs), len(pilot.controls)
-    maps = [(np.zeros((0, n_out)), np.zeros((0, n_disturbance)), np.zeros((0, n_in))) if mp is None else mp
-            for mp in maps]
+    if maps[1] is None:
+        maps[1] = (np.zeros((0, n_out)), np.zeros((0, n_disturbance)), np.zeros((0, n_in)))
     columns = np.arange(n_disturbance)[exogenous]
     to_exogenous = np.zeros((len(columns), n_disturbance))  # the vehicle's exogenous inputs among the outputs
     to_exogenous[np.arange(len(columns)), columns] = 1.0
@@ -91,7 +91,7 @@ def fuse(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Pla
 
 def _linear_blocks(disturbance: Disturbance, pilot: Pilot, displays: Plan, recorded: Plan | None,
                    inputs: Sequence[str], dt: float):
-    """(P, display offsets, [displays' map, sinks' map], each None without its plan, the pilot's controls among the
+    """(P, display offsets, [displays' map, sinks' map or None without sinks], the pilot's controls among the
     vehicle's inputs)
     of a pilot map at dt (`blocks.LinearPilot`, its noises), a disturbance over spans (`blocks.SpanDisturbance`)
     and plans of linear combinations (`signals.Plan.linear_map`); None when one of them is not so."""
@@ -102,8 +102,8 @@ def _linear_blocks(disturbance: Disturbance, pilot: Pilot, displays: Plan, recor
     P = system()
     if offsets is None or (P.noise_inputs and getattr(pilot, "noises", None) is None):
         return None
-    maps = [None if plan is None else plan.linear_map() for plan in (displays, recorded)]
-    if any(plan is not None and mp is None for plan, mp in zip((displays, recorded), maps)):
+    maps = [displays.linear_map(), None if recorded is None else recorded.linear_map()]
+    if maps[0] is None or (recorded is not None and maps[1] is None):
         return None
     to_inputs = np.zeros((len(inputs), len(pilot.controls)))  # the pilot's controls among the vehicle's inputs
     to_inputs[[list(inputs).index(c) for c in pilot.controls], np.arange(len(pilot.controls))] = 1.0
@@ -433,10 +433,9 @@ def fuse_around(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displa
                 inputs: Sequence[str], dt: float) -> "AroundSystem | None":
     """The pilot, its displays and the sink signals as one system around a vehicle that has no exact discrete map
     (`AroundSystem`), or None when a block does not offer what that needs (`blocks.SpanDisturbance`,
-    `blocks.LinearPilot` at the loop's dt), a plan has a root sum of squares or the pilot has no displays; the
-    plans bound as for `fuse`."""
+    `blocks.LinearPilot` at the loop's dt) or a plan has a root sum of squares; the plans bound as for `fuse`."""
     blocks = _linear_blocks(disturbance, pilot, displays, recorded, inputs, dt)
-    return None if blocks is None or blocks[2][0] is None else AroundSystem(*blocks)
+    return None if blocks is None else AroundSystem(*blocks)
 
 
 class AroundSystem:

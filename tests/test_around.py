@@ -87,3 +87,10 @@ def test_exogenous_inputs_and_display_offsets_around_a_vehicle_to_rounding(case,
     assert np.max(np.abs(signals - reference)) <= 1e-9 * np.max(np.abs(reference))
     for name in task.scores:
         np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-9, atol=0)
+
+
+def test_a_pilot_without_displays_flies_block_by_block(a4):
+    """The hands-off pilot has a discrete map but no displays: the blocks' calls it would save are too few to pay."""
+    loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "none"), a4.signals, a4.dt_s)
+    result = loop.run(n_replicas=1, seed=0, duration_s=0.5, sinks=(ScoreAccumulator(a4.scores, a4.signals, 0),))
+    assert loop.around is None and loop.fused is None and result.n_ticks == 50 and loop._arounds
