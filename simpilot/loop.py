@@ -368,9 +368,7 @@ class Loop:
         """n_ticks of the blocks' part of a generic tick, which a run around the vehicle replaces (the disturbance's
         outputs and advance, the plans, the pilot's step), at one replica from the blocks reset by a generator of its
         own and the vehicle's outputs at zero: what `fused.calls_per_tick` counts (the run resets them again)."""
-        rng = np.random.default_rng(0)
-        self.disturbance.reset(rng, 1)
-        self.pilot.reset(rng, 1)
+        self._reset_alone(self.disturbance, self.pilot)
         y, u = np.zeros((1, n_outputs)), np.zeros((1, len(self.vehicle.input_signals)))
         for _ in range(n_ticks):
             forcing = self.disturbance.outputs()
@@ -379,12 +377,17 @@ class Loop:
                 sinks_plan.evaluate(y, forcing, u)
             self.disturbance.advance()
 
+    @staticmethod
+    def _reset_alone(*blocks) -> None:
+        """`blocks` reset at one replica by a generator of their own, for a count of their calls."""
+        rng = np.random.default_rng(0)
+        for block in blocks:
+            block.reset(rng, 1)
+
     def _counted_ticks(self, n_ticks, displays_plan, sinks_plan, sink_names, exogenous) -> None:
         """n_ticks of the generic loop at one replica from the blocks reset by a generator of its own, no sink fed: what
         `fused.calls_per_tick` counts (the run proper resets the blocks again)."""
-        rng = np.random.default_rng(0)
-        for block in (self.vehicle, self.disturbance, self.pilot):
-            block.reset(rng, 1)
+        self._reset_alone(self.vehicle, self.disturbance, self.pilot)
         self._ticks(n_ticks, 1, displays_plan, sinks_plan, sink_names, exogenous, [], None, None)
 
     def _ticks(self, n_ticks, n_replicas, displays_plan, sinks_plan, sink_names, exogenous, records, progress,
@@ -430,10 +433,7 @@ class Loop:
                 u = held
             checking = k % check_every == 0
             if checking:
-                check_divergence(shown, pilot.displays, k * self.dt, "display")
-                check_divergence(controls, pilot.controls, k * self.dt, "control")
-                if progress is not None:
-                    progress(k, None if lateness is None else lateness[:k])
+                self._checked(k, shown, controls, progress, lateness)
             if recorded_of is not None:
                 values = recorded_of(vehicle_outputs(u, w), forcing, u)
                 if checking:
@@ -444,6 +444,14 @@ class Loop:
             advance_disturbance()
             k += 1
         return k
+
+    def _checked(self, k, shown, controls, progress, lateness) -> None:
+        """What a tick-by-tick run does every simulated second, at tick k: its displays and controls checked for
+        divergence, `progress` told (with the lateness so far in real time)."""
+        check_divergence(shown, self.pilot.displays, k * self.dt, "display")
+        check_divergence(controls, self.pilot.controls, k * self.dt, "control")
+        if progress is not None:
+            progress(k, None if lateness is None else lateness[:k])
 
     def _around(self, n_ticks, n_replicas, displays_plan, sink_names, exogenous, records, progress) -> int:
         """The run around the vehicle (`fused.AroundSystem`), tick by tick as the generic loop, with its checks,
@@ -474,14 +482,12 @@ class Loop:
             record[rows["y"]] = y.T
             checking = k % check_every == 0
             if checking:
-                check_divergence(displays_plan.evaluate(y, forcing, held), pilot.displays, k * self.dt, "display")
+                shown = displays_plan.evaluate(y, forcing, held)
             dot(F, record, out=after[rows["state"]])
             controls = after[rows["u"]].T
             held[:, control_cols] = controls
             if checking:
-                check_divergence(controls, pilot.controls, k * self.dt, "control")
-                if progress is not None:
-                    progress(k, None)
+                self._checked(k, shown, controls, progress, None)
             if operand is not None:
                 operand[:m] = after[rows["u"]]
                 operand[m:m + n_y] = outputs(held, w).T
