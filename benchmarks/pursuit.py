@@ -77,8 +77,8 @@ def timed_run(task, pilot, n: int, duration: float) -> tuple[float, dict[str, fl
     timers = Timers()
     for name, component in (("_run_fdms", "fdm.run"), ("_set_commands", "property I/O"),
                             ("_get_properties", "property I/O"), ("_set_outputs", "geometry/outputs"),
-                            ("outputs", "geometry/outputs"), ("stick_commands", "stick map, speed law"),
-                            ("_speed_law", "stick map, speed law"), ("_check", "checks")):
+                            ("outputs", "geometry/outputs"), ("commands", "stick map, speed law"),
+                            ("_check", "checks")):
         timers.wrap(vehicle, name, component)
     timers.wrap(vehicle.target, "advance", "target")
     timers.wrap(pilot, "step", "pilot")

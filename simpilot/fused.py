@@ -425,8 +425,9 @@ def _windows(tape: np.ndarray, first: int, count: int, ticks: int) -> np.ndarray
 
 
 #: the numpy calls a tick around the vehicle makes in place of the blocks' (`AroundSystem.pays`): the vehicle's
-#: outputs into the record, the product, the controls held, and the sinks' operand (three copies) and product
-AROUND_CALLS = 7
+#: outputs into the record, the gather and the product (`AroundSystem.step`), the controls held, and the vehicle's
+#: outputs into the sinks' operand (whose product is a second's at a time)
+AROUND_CALLS = 5
 
 
 def fuse_around(vehicle: Vehicle, disturbance: Disturbance, pilot: Pilot, displays: Plan, recorded: Plan | None,
@@ -445,8 +446,10 @@ class AroundSystem:
 
         [x_p[k+1]; u[k]] = F [x_p; u[k-1]; y; e; n; 1][k],    signals[k] = S [u[k]; y'[k]; e[k]]
 
-    (y' the vehicle's outputs seeing u[k]): one product per tick for the pilot and its displays, one for the sinks'
-    signals, the vehicle stepped as it is. Dense products, so fewer replicas than in `FusedSystem` pay."""
+    (y' the vehicle's outputs seeing u[k]): for the pilot and its displays one gather and one product per tick
+    (`step`), one product for the sinks' signals, the vehicle stepped as it is. The pilot's states are ordered
+    with those F copies first (a row whose one entry is 1: the delay lines' shifts, 186 of the A-4 OCM's 210), so
+    that they are gathered; the other rows of F are one dense product."""
 
     def __init__(self, P: DiscreteSystem, offsets: np.ndarray, maps, to_inputs: np.ndarray):
         (V_d, W_d, U_d), sink_map = maps
@@ -457,20 +460,36 @@ class AroundSystem:
         F[:, n_p:n_p + m + n_y + n_e] = into[:, n_p:] @ np.hstack([U_d @ to_inputs, V_d, W_d])
         F[:, n_p + m + n_y + n_e:-1] = np.vstack([P.G[:, ny:], P.D[:, ny:]])
         F[:, -1] = -(into[:, n_p:] @ offsets)
+        copied = ((F[:n_p] != 0).sum(axis=1) == 1) & (F[:n_p].max(axis=1) == 1.0)
+        order = np.concatenate([np.flatnonzero(copied), np.flatnonzero(~copied), np.arange(n_p, n_p + m)])
+        F = F[order][:, np.concatenate([order, np.arange(n_p + m, F.shape[1])])]
+        #: F with the pilot's states in the order of the run (those it copies first)
         self.step_matrix = F
+        self.n_copied = int(copied.sum())
+        #: the record's rows the copied states take, and the rest of F
+        self.sources = np.argmax(F[:self.n_copied] != 0, axis=1)
+        self.dense_step = np.ascontiguousarray(F[self.n_copied:])
         #: the sinks' signals over [u; y'; e] (None: no sink reads a signal)
         self.sink_matrix = None if sink_map is None else np.hstack([sink_map[2] @ to_inputs, sink_map[0], sink_map[1]])
         self.noise_inputs = P.noise_inputs
         at = np.cumsum([0, n_p, m, n_y, n_e, P.noise_inputs, 1])
-        #: the rows of a tick's record [x_p; u[k-1]; y; e; n; 1], and of the next tick's that the product writes
+        #: the rows of a tick's record [x_p; u[k-1]; y; e; n; 1], and of the next tick's that the step writes
         self.rows = {name: slice(a, b) for name, a, b in zip(("x_p", "u", "y", "e", "n", "one"), at[:-1], at[1:])}
         self.rows["state"] = slice(0, n_p + m)
+        self._copied, self._rest = slice(0, self.n_copied), slice(self.n_copied, n_p + m)
+
+    def step(self, record: np.ndarray, after: np.ndarray) -> None:
+        """The state rows of `after`, the next tick's record, from `record` (rows, n_replicas): F record."""
+        np.take(record, self.sources, axis=0, out=after[self._copied], mode="clip")
+        np.dot(self.dense_step, record, out=after[self._rest])
 
     def pays(self, n_replicas: int, replaced_calls: int) -> bool:
         """Whether n_replicas are faster around the vehicle than block by block, the blocks' part of a generic tick
         making `replaced_calls` Python calls (`calls_per_tick`): one replica (BLAS's matrix-vector product; of 2 to 4
         columns its matrix product is the slower), its products' multiply-adds and AROUND_CALLS calls within CALL_MACS
-        per call replaced. Measured here on the JSBSim A-4 with the OCM (20 calls replaced, a 212 x 225 product),
-        block by block / around per tick: 1.09x at 1 replica, 0.94x at 2, 0.93x at 4."""
-        products = self.step_matrix.size + (0 if self.sink_matrix is None else self.sink_matrix.size)
+        per call replaced. Measured here on the JSBSim A-4 with the OCM (20 calls replaced, 186 states gathered and a
+        26 x 225 product), block by block / around per tick, best of 5: 1.30x at 1 replica, 0.98x at 2, 1.11x at 4
+        (and 1.09x, 0.94x, 0.93x with the whole 212 x 225 product)."""
+        products = (self.dense_step.size + self.n_copied
+                    + (0 if self.sink_matrix is None else self.sink_matrix.size))
         return n_replicas == 1 and products + AROUND_CALLS * CALL_MACS <= replaced_calls * CALL_MACS

@@ -455,50 +455,73 @@ class Loop:
 
     def _around(self, n_ticks, n_replicas, displays_plan, sink_names, exogenous, records, progress) -> int:
         """The run around the vehicle (`fused.AroundSystem`), tick by tick as the generic loop, with its checks,
-        progress and stops; the disturbance's outputs and the pilot's noises come a simulated second at a time.
-        Returns the ticks run."""
+        progress and stops; the disturbance's outputs and the pilot's noises come a simulated second at a time, and
+        when every sink takes blocks (`Sink.record_block`) they get the sink signals a second at a time too (and
+        the ticks run before a stop or an error). Returns the ticks run."""
         around, vehicle, disturbance, pilot = self.around, self.vehicle, self.disturbance, self.pilot
-        rows, F, S, check_every = around.rows, around.step_matrix, around.sink_matrix, self._check_every
+        rows, step, S, check_every = around.rows, around.step, around.sink_matrix, self._check_every
+        rows_state, rows_u, rows_y, rows_e, rows_n = (rows[name] for name in ("state", "u", "y", "e", "n"))
         R = np.zeros((check_every + 1, rows["one"].stop, n_replicas))  # a second's records [x_p; u; y; e; n; 1]
         R[:, rows["one"]] = 1.0
         held = np.zeros((n_replicas, len(vehicle.input_signals)))
         no_exogenous, has_exogenous, control_cols = np.zeros((n_replicas, 0)), bool(self._exogenous), self._control_cols
-        m, n_y = rows["u"].stop - rows["u"].start, rows["y"].stop - rows["y"].start
-        operand = None if S is None else np.zeros((S.shape[1], n_replicas))  # [u; y'; e] of the sinks' signals
-        outputs, advance, dot = vehicle.outputs, vehicle.advance, np.dot
-        records = [(sink.record, cols) for sink, cols in records]
+        m, n_y = rows_u.stop - rows_u.start, rows_y.stop - rows_y.start
+        # a second's [u; y'; e] of the sinks' signals
+        operands = None if S is None else np.zeros((check_every, S.shape[1], n_replicas))
+        blocks = operands is not None and all(hasattr(sink, "record_block") for sink, _ in records)
+        outputs, advance = vehicle.outputs, vehicle.advance
+        sinks, records = records, [(sink.record, cols) for sink, cols in records]
+
+        def signals(ticks: slice) -> np.ndarray:
+            """The sinks' signals at a span's ticks (n_ticks, n_replicas, n_signals), from the records."""
+            operand = operands[ticks]
+            operand[:, :m] = R[ticks.start + 1:ticks.stop + 1, rows_u]
+            operand[:, m + n_y:] = R[ticks, rows_e]
+            return np.matmul(S, operand).transpose(0, 2, 1)
+
+        def flush(ticks: int) -> None:
+            """The sinks given the span's first `ticks` ticks, when they take blocks."""
+            if blocks and ticks:
+                values = signals(slice(0, ticks))
+                for sink, cols in sinks:
+                    sink.record_block(k - ticks, values if cols is None else values[:, :, cols])
+
         k = j = span = 0
-        while k < n_ticks and not self._stop:
-            if j == span:  # the next simulated second's disturbance outputs and noises
-                R[0, rows["state"]] = R[span, rows["state"]]
-                span, j = min(check_every, n_ticks - k), 0
-                R[:span, rows["e"]] = disturbance.outputs_over(span).transpose(0, 2, 1)
-                if around.noise_inputs:
-                    R[:span, rows["n"]] = pilot.noises(span).transpose(0, 2, 1)
-            record, after = R[j], R[j + 1]
-            forcing = record[rows["e"]].T
-            w = forcing[:, exogenous] if has_exogenous else no_exogenous
-            y = outputs(held, w)
-            record[rows["y"]] = y.T
-            checking = k % check_every == 0
-            if checking:
-                shown = displays_plan.evaluate(y, forcing, held)
-            dot(F, record, out=after[rows["state"]])
-            controls = after[rows["u"]].T
-            held[:, control_cols] = controls
-            if checking:
-                self._checked(k, shown, controls, progress, None)
-            if operand is not None:
-                operand[:m] = after[rows["u"]]
-                operand[m:m + n_y] = outputs(held, w).T
-                operand[m + n_y:] = record[rows["e"]]
-                values = dot(S, operand).T
+        try:
+            while k < n_ticks and not self._stop:
+                if j == span:  # the next simulated second's disturbance outputs and noises
+                    flush(span)
+                    R[0, rows_state] = R[span, rows_state]
+                    span, j = min(check_every, n_ticks - k), 0
+                    R[:span, rows_e] = disturbance.outputs_over(span).transpose(0, 2, 1)
+                    if around.noise_inputs:
+                        R[:span, rows_n] = pilot.noises(span).transpose(0, 2, 1)
+                record, after = R[j], R[j + 1]
+                forcing = record[rows_e].T
+                w = forcing[:, exogenous] if has_exogenous else no_exogenous
+                y = outputs(held, w)
+                record[rows_y] = y.T
+                checking = j == 0
                 if checking:
-                    check_divergence(values, sink_names, k * self.dt)
-                for sink_record, cols in records:
-                    sink_record(k, values if cols is None else values[:, cols])
-            advance(held, w)
-            k, j = k + 1, j + 1
+                    shown = displays_plan.evaluate(y, forcing, held)
+                step(record, after)
+                controls = after[rows_u].T
+                held[:, control_cols] = controls
+                if checking:
+                    self._checked(k, shown, controls, progress, None)
+                if operands is not None:
+                    operands[j, m:m + n_y] = outputs(held, w).T
+                    if checking or not blocks:
+                        values = signals(slice(j, j + 1))[0]
+                        if checking:
+                            check_divergence(values, sink_names, k * self.dt)
+                        if not blocks:
+                            for sink_record, cols in records:
+                                sink_record(k, values if cols is None else values[:, cols])
+                advance(held, w)
+                k, j = k + 1, j + 1
+        finally:
+            flush(j)
         return k
 
     def _spans(self, n_ticks, n_replicas, recording, sink_names, records, progress, copies) -> int:

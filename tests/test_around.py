@@ -48,6 +48,22 @@ def test_a_run_around_the_vehicle_is_the_generic_loop_to_rounding(a4, pilot, n, 
         np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-9, atol=0)
 
 
+def test_the_step_gathers_the_states_the_map_copies_and_multiplies_the_rest(a4):
+    """The A-4 OCM's map: 186 of its 210 states are copies (one entry 1 per row of F: its delay lines), gathered;
+    the other 26 rows are one product; together F times the record."""
+    loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "ocm"), a4.signals, a4.dt_s)
+    loop.run(n_replicas=1, seed=0, duration_s=0.02, sinks=(ScoreAccumulator(a4.scores, a4.signals, 0),))
+    around = loop.around
+    F, c = around.step_matrix, around.n_copied
+    assert (c, around.dense_step.shape) == (186, (26, 225)) and F.shape == (212, 225)
+    assert np.all(F[np.arange(c), around.sources] == 1.0) and np.count_nonzero(F[:c]) == c
+    record = np.random.default_rng(1).normal(size=(225, 3))
+    after = np.zeros_like(record)
+    around.step(record, after)
+    np.testing.assert_allclose(after[:212], F @ record, rtol=1e-13, atol=1e-13)
+    assert not after[212:].any()
+
+
 def test_a_stop_ends_a_run_around_the_vehicle_after_its_tick(a4):
     loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "ocm"), a4.signals, a4.dt_s)
     stopper = Recorder(["mu_error_deg"], blocks=False, stop_at=123, loop=loop)
@@ -56,9 +72,26 @@ def test_a_stop_ends_a_run_around_the_vehicle_after_its_tick(a4):
     assert stopper.ticks == list(range(124))
 
 
+def test_sinks_taking_blocks_get_the_ticks_before_a_stop_within_a_second(a4):
+    """Block sinks get a second's signals at a time around the vehicle; a stop asked for at tick 100 (by the
+    progress call) ends the run after it, and they have ticks 0-100, the generic loop's."""
+    def stopped(generic):
+        loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "ocm"), a4.signals, a4.dt_s)
+        if generic:
+            loop._around_for = lambda *args: None
+        recorder = Recorder(linear_signals(a4))
+        result = loop.run(n_replicas=1, seed=3, duration_s=3.0, sinks=(recorder,),
+                          progress=lambda k, late: k == 100 and loop.request_stop())
+        assert (loop.around is None) == generic and result.status == "interrupted" and result.n_ticks == 101
+        return recorder
+    got, want = stopped(False), stopped(True)
+    assert got.ticks == want.ticks == list(range(101))
+    np.testing.assert_allclose(np.array(got.frames), np.array(want.frames), rtol=1e-9, atol=1e-12)
+
+
 def test_a_large_batch_flies_block_by_block(a4):
-    """The OCM's map around the A-4 (212 x 225, dense) against the blocks' part of a generic tick (its calls
-    counted once per loop): it pays at 1 replica, not at 2 (measured 0.94x) or 50."""
+    """The OCM's map around the A-4 (186 states copied, a 26 x 225 product) against the blocks' part of a generic
+    tick (its calls counted once per loop): it pays at 1 replica, not at 2 (measured 0.98x) or 50."""
     loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "ocm"), a4.signals, a4.dt_s)
     for n, around in ((50, False), (2, False), (1, True)):
         loop.run(n_replicas=n, seed=0, duration_s=0.02, sinks=(ScoreAccumulator(a4.scores, a4.signals, 0),))
@@ -89,8 +122,12 @@ def test_exogenous_inputs_and_display_offsets_around_a_vehicle_to_rounding(case,
         np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-9, atol=0)
 
 
-def test_a_pilot_without_displays_flies_block_by_block(a4):
-    """The hands-off pilot has a discrete map but no displays: the blocks' calls it would save are too few to pay."""
-    loop = simpilot.loop.Loop(a4.make_vehicle(), a4.make_disturbance(), designed(a4, "none"), a4.signals, a4.dt_s)
-    result = loop.run(n_replicas=1, seed=0, duration_s=0.5, sinks=(ScoreAccumulator(a4.scores, a4.signals, 0),))
-    assert loop.around is None and loop.fused is None and result.n_ticks == 50 and loop._arounds
+def test_a_pilot_without_displays_flies_around_the_vehicle(a4):
+    """The hands-off pilot has a discrete map but no displays: around the vehicle its tick makes 5 calls in place
+    of the blocks' 7 to 9 (measured 1.06x at 1 replica), and its run is the generic loop's."""
+    loop, result, signals, scores, _ = flown(a4, "none", 1, duration=0.5)
+    _, expected, reference, reference_scores, _ = flown(a4, "none", 1, generic=True, duration=0.5)
+    assert loop.fused is None and result == expected and result.n_ticks == 50
+    assert np.max(np.abs(signals - reference)) <= 1e-9 * np.max(np.abs(reference))
+    for name in a4.scores:
+        np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-9, atol=0)

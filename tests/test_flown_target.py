@@ -38,7 +38,7 @@ def fly(target, seconds, prescribed=None):
         if prescribed is not None:
             prescribed.advance(DT_S)
         f = target.fdm
-        position, velocity = target.ecef()
+        position, velocity = target.ecef().reshape(2, 3)
         rows.append([f["accelerations/Nz"], f["attitude/phi-rad"], f["position/h-sl-ft"], f["velocities/vt-fps"],
                      *position, *velocity, *target.euler_rad()])
     return np.array(rows)
@@ -52,7 +52,7 @@ def test_geodetic_inverts_ecef():
 def test_starts_at_the_prescribed_target(target, prescribed):
     target.reset()
     prescribed.reset()
-    (p, v), (q, w) = target.ecef(), prescribed.ecef()
+    (p, v), (q, w) = target.ecef().reshape(2, 3), prescribed.ecef().reshape(2, 3)
     assert np.linalg.norm(p - q) < 1.0
     # the same velocity, so the same circle: the ground track is held, not the heading, which differs from
     # the prescribed target's (an A4's attitude) by the two aircraft's nose-to-track angles (~alpha sin phi)
@@ -70,7 +70,7 @@ def test_holds_the_3g_turn_and_follows_the_prescribed_circle(target, prescribed)
     for _ in range(60):
         rows.append(fly(target, 1.0, prescribed))
         if len(rows) == 20:  # same circle, same rate: within a few tens of ft after 20 s
-            assert np.linalg.norm(target.ecef()[0] - prescribed.ecef()[0]) < 25.0
+            assert np.linalg.norm(target.ecef()[:3] - prescribed.ecef()[:3]) < 25.0
     r = np.concatenate(rows)
     assert np.abs(r[:, 0] - 3.0).max() < 0.2
     assert np.degrees(np.abs(r[:, 1] - trimmed.state.phi)).max() < 1.0

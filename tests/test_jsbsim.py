@@ -61,7 +61,7 @@ def test_prescribed_target_flies_the_pursuers_circle(vehicle):
     """Appendix B: a steady rotation at the nominal rate, the range_ft chord ahead on the same circle."""
     target = vehicle.target_prescribed
     target.reset()
-    p0, v0 = target.ecef()
+    p0, v0 = target.ecef().reshape(2, 3)
     s = vehicle.trim.state
     start = earth.ecef_ft(s.latitude_rad, s.longitude_rad, s.altitude_ft)
     assert np.linalg.norm(p0 - start) == pytest.approx(800.0, abs=0.5)
@@ -69,12 +69,12 @@ def test_prescribed_target_flies_the_pursuers_circle(vehicle):
                                               rel=2e-3)
     dt = 0.01  # its velocity is the derivative of its position
     target.advance(dt)
-    p1, v1 = target.ecef()
+    p1, v1 = target.ecef().reshape(2, 3)
     np.testing.assert_allclose((p1 - p0) / dt, (v0 + v1) / 2, atol=1e-3)
     # a whole turn later: back where it started, but for ~3 ft: a track turning at Omega from local north on
     # the ellipsoid (as the trimmed pursuer's heading does) does not quite close, north turning with longitude
     target.advance(2 * math.pi / abs(target.omega) - dt)
-    assert 0.5 < np.linalg.norm(target.ecef()[0] - p0) < 5.0
+    assert 0.5 < np.linalg.norm(target.ecef()[:3] - p0) < 5.0
     target.reset()
 
 
@@ -94,7 +94,7 @@ def test_prescribed_path_in_blocks_is_the_tick_by_tick_path(vehicle):
         for dt in [DT] * 250 + [DT / 2] * 30:
             target.advance(dt)
             y = target._integrate(y, dt)
-            for got, want in zip(target.ecef(), scalar(y)):
+            for got, want in zip(target.ecef().reshape(2, 3), scalar(y)):
                 np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
             assert target.euler_rad()[2] == pytest.approx(y[2] + target._crab, rel=1e-12)
     target.reset()
@@ -116,7 +116,7 @@ def test_the_replicas_geometry_on_arrays_is_the_scalar_geometry(vehicle):
     for _ in range(150):
         vehicle.advance(u, w)
     y, r = vehicle.outputs(u, w), vehicle._read
-    position, velocity = vehicle.target.ecef()
+    position, velocity = vehicle.target.ecef().reshape(2, 3)
     assert np.abs(y[:, :2]).max() > 1.0  # the replicas are off the target
     for i in range(3):
         lat, lon, phi, theta, psi = r[i, 3:8]

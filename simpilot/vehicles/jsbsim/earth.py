@@ -74,36 +74,42 @@ def body_from_ned(roll_rad, pitch_rad, yaw_rad) -> np.ndarray:
     return m
 
 
-def _elementary_columns() -> np.ndarray:
-    """Where the entries of `body_from_ecef`'s five elementary rotations are found among its 22 columns
-    [0, 1, cos a, sin a, -cos a, -sin a], each of the last four over a = (lat, lon, roll, pitch, yaw); (45,).
-    R_k(a), about axis k: R_k[k, k] = 1, R_k[i, i] = R_k[j, j] = cos a, R_k[i, j] = -R_k[j, i] = sin a with
-    (i, j) = (k + 1, k + 2) mod 3; R_2(-lat - pi/2) has cos -> -sin lat, sin -> -cos lat."""
-    cos, sin, minus_cos, minus_sin = 2, 7, 12, 17
-    columns = []
-    for k, angle, turned in ((0, 2, False), (1, 3, False), (2, 4, False), (1, 0, True), (2, 1, False)):
-        c, s, minus_s = ((minus_sin + angle, minus_cos + angle, cos + angle) if turned
-                         else (cos + angle, sin + angle, minus_sin + angle))
-        i, j = (k + 1) % 3, (k + 2) % 3
-        m = np.zeros((3, 3), dtype=int)
-        m[k, k], m[i, i], m[j, j], m[i, j], m[j, i] = 1, c, c, s, minus_s
-        columns.append(m.ravel())
-    return np.concatenate(columns)
+def _factor_columns() -> np.ndarray:
+    """Where `body_from_ecef`'s factors are found among the columns [0, 1, -1, cos a, sin a] of its table, a = (lat,
+    lon, roll, pitch, yaw): the entries of N = ned_from_ecef(lat, lon), then the first and second terms of those
+    of B = body_from_ned(roll, pitch, yaw), each entry or term a product of three; (3, 27), factor by factor."""
+    zero, one, minus = (0, 0, 0), (1, 1, 1), (2, 2, 2)
+
+    def cos(k):
+        return 3 + k
+
+    def sin(k):
+        return 8 + k
+    lat, lon, roll, pitch, yaw = range(5)
+    n = [(minus[0], sin(lat), cos(lon)), (minus[0], sin(lat), sin(lon)), (1, 1, cos(lat)),
+         (minus[0], 1, sin(lon)), (1, 1, cos(lon)), zero,
+         (minus[0], cos(lat), cos(lon)), (minus[0], cos(lat), sin(lon)), (minus[0], 1, sin(lat))]
+    b_first = [(1, cos(pitch), cos(yaw)), (1, cos(pitch), sin(yaw)), (minus[0], 1, sin(pitch)),
+               (sin(roll), sin(pitch), cos(yaw)), (sin(roll), sin(pitch), sin(yaw)), (1, sin(roll), cos(pitch)),
+               (cos(roll), sin(pitch), cos(yaw)), (cos(roll), sin(pitch), sin(yaw)), (1, cos(roll), cos(pitch))]
+    b_second = [zero, zero, zero, (minus[0], cos(roll), sin(yaw)), (one[0], cos(roll), cos(yaw)), zero,
+                (1, sin(roll), sin(yaw)), (minus[0], sin(roll), cos(yaw)), zero]
+    return np.array(n + b_first + b_second).T
 
 
-_ELEMENTARY = _elementary_columns()
+_FACTORS = _factor_columns().ravel()
+_CONSTANTS = np.array([0.0, 1.0, -1.0])
 
 
 def body_from_ecef(angles_rad: np.ndarray) -> np.ndarray:
     """body_from_ned(roll, pitch, yaw) @ ned_from_ecef(lat, lon) for rows (lat, lon, roll, pitch, yaw) of
-    `angles_rad` (n, 5), as the product of elementary rotations (one sine and one cosine per angle)
-
-        C_be = R_1(roll) R_2(pitch) R_3(yaw) R_2(-lat - pi/2) R_3(lon);   (n, 3, 3)."""
+    `angles_rad` (n, 5): both matrices' entries formed at once as products of the angles' sines and cosines
+    (one of each per angle), as those functions form them, and one product of the two; (n, 3, 3)."""
     n = angles_rad.shape[0]
-    values = np.zeros((n, 22))
-    values[:, 1] = 1.0
-    np.cos(angles_rad, out=values[:, 2:7])
-    np.sin(angles_rad, out=values[:, 7:12])
-    np.negative(values[:, 2:12], out=values[:, 12:22])
-    r = values.take(_ELEMENTARY, axis=1).reshape(n, 5, 3, 3)
-    return r[:, 0] @ r[:, 1] @ r[:, 2] @ r[:, 3] @ r[:, 4]
+    table = np.empty((n, 13))
+    table[:, :3] = _CONSTANTS
+    np.cos(angles_rad, out=table[:, 3:8])
+    np.sin(angles_rad, out=table[:, 8:13])
+    f = table.take(_FACTORS, axis=1).reshape(n, 3, 27)
+    p = f[:, 0] * f[:, 1] * f[:, 2]
+    return (p[:, 9:18] + p[:, 18:]).reshape(n, 3, 3) @ p[:, :9].reshape(n, 3, 3)

@@ -85,7 +85,7 @@ class FlownTarget:
         if self.substeps < 1 or not self.dt_s > 0:
             raise SimulationError(f"target {aircraft}: needs dt_s > 0 and substeps >= 1, not {dt_s}, {substeps}")
         start.reset()
-        position, velocity = start.ecef()
+        position, velocity = start.ecef().reshape(2, 3)
         yaw = float(start.euler_rad()[2])
         lat, lon, _ = earth.geodetic(position)
         north, east, _ = earth.ned_from_ecef(lat, lon) @ velocity
@@ -183,11 +183,10 @@ class FlownTarget:
         raise SimulationError(f"target {self.aircraft} at t = {self.t_s:.2f} s: {why}")
 
     # ------------------------------------------------------------------ reading
-    def ecef(self) -> tuple[np.ndarray, np.ndarray]:
+    def ecef(self) -> np.ndarray:
         """Position (ft) and velocity relative to the earth (ft/s) in ECEF (JSBSim's position/ecef-*-ft and
-        velocities/ecef-*-fps)."""
-        values = np.array([n.get_double_value() for n in self._pose[:6]])
-        return values[:3], values[3:]
+        velocities/ecef-*-fps), (6,)."""
+        return np.array([n.get_double_value() for n in self._pose[:6]])
 
     def euler_rad(self) -> np.ndarray:
         """(roll, pitch, yaw) to the local north-east-down frame; the yaw is unwrapped (continuous)."""

@@ -38,8 +38,8 @@ class Target(Protocol):
 
     def advance(self, dt_s: float) -> None: ...
 
-    def ecef(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position (ft) and velocity relative to the earth (ft/s) in ECEF, now: two (3,) arrays."""
+    def ecef(self) -> np.ndarray:
+        """Position (ft) and velocity relative to the earth (ft/s) in ECEF, now: (6,)."""
 
     def euler_rad(self) -> np.ndarray:
         """(roll, pitch, yaw) to its local north-east-down frame, now."""
@@ -119,8 +119,8 @@ class PrescribedTarget:
         self._add_block(y)
 
     def _add_block(self, y) -> None:
-        """The path's next block of ticks from state y: (lat, lon, chi), the ECEF position (ft) and the velocity
-        V_h (cos(chi) north + sin(chi) east) (ft/s), north and east the local frame's axes in ECEF."""
+        """The path's next block of ticks from state y: (lat, lon, chi), and the ECEF position (ft) and velocity
+        V_h (cos(chi) north + sin(chi) east) (ft/s) side by side, north and east the local frame's axes in ECEF."""
         states = [tuple(y)]
         while len(states) < self._block_ticks:
             states.append(self._integrate(states[-1], self._step_s))
@@ -128,15 +128,16 @@ class PrescribedTarget:
         lat, lon, chi = states.T
         ned = earth.ned_from_ecef(lat, lon)
         velocity = self._speed * (np.cos(chi)[:, None] * ned[:, 0] + np.sin(chi)[:, None] * ned[:, 1])
-        self._blocks.append((states, earth.ecef_ft(lat, lon, self.h0), velocity))
+        self._blocks.append((states, np.hstack([earth.ecef_ft(lat, lon, self.h0), velocity])))
 
-    def _at(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(lat, lon, chi), ECEF position and velocity at tick k of the path (its next block added when k needs it)."""
+    def _at(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(lat, lon, chi) and the ECEF position and velocity at tick k of the path (its next block added when k
+        needs it)."""
         b, i = divmod(k, self._block_ticks)
         if b == len(self._blocks):
             self._add_block(self._integrate(self._blocks[-1][0][-1], self._step_s))
-        states, position, velocity = self._blocks[b]
-        return states[i], position[i], velocity[i]
+        states, ecef = self._blocks[b]
+        return states[i], ecef[i]
 
     def reset(self) -> None:
         """Back to the start, on the path from the start when one is kept (it is the same every run)."""
@@ -157,8 +158,8 @@ class PrescribedTarget:
         self._k += 1
         self._now = self._at(self._k)
 
-    def ecef(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._now[1], self._now[2]
+    def ecef(self) -> np.ndarray:
+        return self._now[1]
 
     def euler_rad(self) -> np.ndarray:
         return np.array([*self._attitude, self._now[0][2] + self._crab])

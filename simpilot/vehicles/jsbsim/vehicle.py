@@ -8,8 +8,10 @@ airspeed; seed 000 Sec. 3). The target (`target`) is the same for every replica.
 trim, so they are 0 at the operating point, as the linear F-14 model's perturbations are.
 
 A tick works on arrays over the replicas: the commands are written and the states read through the JSBSim
-property nodes taken at reset, and the geometry rotates the target's ECEF position and velocity into every
-replica's body axes by one C_be per replica (`earth.body_from_ecef`); the outputs are formed once per tick.
+property nodes taken at reset, and the geometry rotates the target's ECEF position and velocity relative to
+every replica's into its body axes by one C_be per replica (`earth.body_from_ecef`). The outputs are then an
+affine map of the sight's features (`geometry.sight_features`), the states read and the throttle: one product
+per tick (`_output_map`).
 
 A NaN, ground contact, overspeed or stall of any replica stops the run with one SimulationError naming
 the replica and the cause.
@@ -26,10 +28,10 @@ import numpy as np
 from ...blocks import Pose
 from ...errors import SimulationError
 from ...plant import VehicleModel
-from ...signals import Signal, column_index
+from ...signals import Signal
 from . import earth
 from .fdm import check_properties, make_fdm, set_state, start_engines, throttles
-from .geometry import line_of_sight
+from .geometry import LOS_OF_FEATURES, N_FEATURES, sight_features
 from .target import PrescribedTarget, Target
 from .trim import Condition, trim
 
@@ -103,7 +105,7 @@ OUTPUTS = (
     ("altitude_ft", "ft", "altitude above sea level"),
     ("throttle_norm", "1", "throttle command of the speed law, held over the next tick"),
 )
-#: the outputs of the line of sight: output -> (column of `geometry.line_of_sight`'s mu, lambda, D, mu', lambda'
+#: the outputs of the line of sight: output -> (column of `geometry.LOS_OF_FEATURES`: mu, lambda, D, mu', lambda'
 #: in rad and ft, scale)
 LOS_OUTPUTS = {"mu_deg": (0, DEG), "lambda_deg": (1, DEG), "mu_rate_deg_s": (3, DEG), "lambda_rate_deg_s": (4, DEG),
                "range_ft": (2, 1.0)}
@@ -113,11 +115,9 @@ READ_OUTPUTS = {"airspeed_ft_s": ("vt-fps", 1.0), "alpha_deg": ("alpha-rad", DEG
                 "r_deg_s": ("r-rad_sec", DEG), "phi_deg": ("phi-rad", DEG), "theta_deg": ("theta-rad", DEG),
                 "altitude_ft": ("h-sl-ft", 1.0)}
 _COLUMN = {name: i for i, (name, _, _) in enumerate(OUTPUTS)}
-_LOS_COLUMNS = column_index([_COLUMN[n] for n in LOS_OUTPUTS])
-_LOS_SOURCES, _LOS_SCALE = (np.array(v) for v in zip(*LOS_OUTPUTS.values()))
-_READ_COLUMNS = column_index([_COLUMN[n] for n in READ_OUTPUTS])
-_READ_SOURCES = np.array([_I[p] for p, _ in READ_OUTPUTS.values()])
-_READ_SCALE = np.array([k for _, k in READ_OUTPUTS.values()])
+#: a tick's features, of which the outputs are an affine map: the sight's, the READ columns, the throttle, 1
+_F_READ = slice(N_FEATURES, N_FEATURES + len(READ))
+_F_THROTTLE, _F_ONE = N_FEATURES + len(READ), N_FEATURES + len(READ) + 1
 POSE_SIGNALS = tuple((f"{body}_{axis}", unit, f"{body}'s {what} (3-D viewing; local frame at the pursuer's start)")
                      for body in ("pursuer", "target")
                      for axis, unit, what in (("north_ft", "ft", "north position"), ("east_ft", "ft", "east position"),
@@ -125,9 +125,8 @@ POSE_SIGNALS = tuple((f"{body}_{axis}", unit, f"{body}'s {what} (3-D viewing; lo
                                               ("pitch_deg", "deg", "pitch angle"), ("yaw_deg", "deg", "heading")))
 
 
-def _unit(commands: np.ndarray) -> np.ndarray:
-    """Commands clipped to JSBSim's normalised range [-1, 1]."""
-    return np.minimum(np.maximum(commands, -1.0), 1.0)
+#: a limit the vehicle does not have, in `JsbsimVehicle._check` (finite, so that an infinite state fails)
+NO_LIMIT = 1e300
 
 
 def make_target(spec: PursuitSpec, prescribed: PrescribedTarget, dt_s: float) -> Target:
@@ -168,23 +167,35 @@ class JsbsimVehicle:
         self._altitude0 = trimmed[_I["h-sl-ft"]]
         self._throttle0 = self.trim.commands[self._engines[0]]
         self._gains = np.array([c.per_unit for c in spec.controls])
-        self._trim_commands = np.array([self.trim.commands.get(c.property, 0.0) for c in spec.controls])
+        m = len(spec.controls)
+        # the commands (`commands`), the controls' then the throttle's: at trim, per unit input, the input at trim
+        # and their ranges
+        self._command_law = np.array([
+            [*(self.trim.commands.get(c.property, 0.0) for c in spec.controls), self._throttle0],
+            [*self._gains, -spec.speed_gain_per_ft_s], [*np.zeros(m), self.trim.true_airspeed_ft_s],
+            [*np.full(m, -1.0), 0.0], np.ones(m + 1)])
+        # a value per property written: the controls' commands, then the throttle to every engine
+        self._written = np.concatenate([np.arange(m), np.full(len(self._engines), m)])
         self._runs: list = []     # every replica's fdm.run, and the property nodes' setters and getters
         self._setters: list = []
         self._getters: list = []
         self._y = np.zeros((0, len(self.output_signals)))
         lim, a = spec.limits, spec.limits.max_alpha_deg / DEG
         # every READ column must be finite; these must also lie within their limits
-        self._lower = np.full(len(READ), -np.inf)
-        self._upper = np.full(len(READ), np.inf)
-        for name, lo, hi in (("h-agl-ft", lim.floor_ft, np.inf), ("vc-kts", -np.inf, lim.max_calibrated_airspeed_kt),
-                             ("mach", -np.inf, lim.max_mach), ("alpha-rad", -a, a)):
-            self._lower[_I[name]], self._upper[_I[name]] = lo, hi
+        self._limits = np.array([np.full(len(READ), -NO_LIMIT), np.full(len(READ), NO_LIMIT)])  # lower, upper
+        for name, lo, hi in (("h-agl-ft", lim.floor_ft, NO_LIMIT),
+                             ("vc-kts", -NO_LIMIT, lim.max_calibrated_airspeed_kt),
+                             ("mach", -NO_LIMIT, lim.max_mach), ("alpha-rad", -a, a)):
+            self._limits[:, _I[name]] = lo, hi
+        self._tile(1)
         self._model: VehicleModel | None = None
         self.target.reset()
-        mu0, lambda0 = self._line_of_sight(trimmed[None])[0, :2]
+        features = np.empty((1, N_FEATURES))
+        self._sight(trimmed[None], features)
+        mu0, lambda0 = (features @ LOS_OF_FEATURES)[0, :2]
         self.reticle_rad = (float(mu0), float(lambda0))  # where the target sits at trim (rad)
-        self._reticle = np.array([mu0, lambda0, 0.0, 0.0, 0.0])  # in line_of_sight's columns
+        self._map = self._output_map()
+        self._tile(0)
         self.observe([sig.name for sig in self.output_signals])
 
     # ---------------------------------------------------------------- lifecycle
@@ -197,7 +208,12 @@ class JsbsimVehicle:
         first_command, first_pose = len(OUTPUTS), len(OUTPUTS) + len(self.spec.controls)
         self._commands_observed = bool(np.any((self._observed >= first_command) & (self._observed < first_pose)))
         self._poses_observed = bool(np.any(self._observed >= first_pose))  # computed only when asked for
-        self._y_observed = self._y.take(self._observed, axis=1)
+        self._map_observed = np.ascontiguousarray(self._map[:, self._observed])
+        self._throttle_observed = bool(np.any(self._observed == _COLUMN["throttle_norm"]))
+        if len(self._features):  # replicas flying: their outputs now, as observed
+            self._set_outputs(self._read)
+        else:
+            self._y_observed = self._y.take(self._observed, axis=1)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
         """Fresh FDMs at the trimmed state (JSBSim keeps engine state across run_ic, so a reused FDM would not
@@ -216,13 +232,23 @@ class JsbsimVehicle:
         self._getters = [pm.get_node(p, False).get_double_value for pm in managers for p in READ]
         self.target.reset()
         self._t_s = 0.0
+        self._tile(n_replicas)
         self._read = self._get_properties()
-        self._throttle = self._speed_law(self._read)
         self._set_outputs(self._read)
+
+    def _tile(self, n: int) -> None:
+        """The buffers of n replicas' ticks, and the constants of their arithmetic repeated for each (numpy's
+        operations on arrays of one shape are the faster: 0.45 us against 1.2 us broadcast, at 1 replica)."""
+        self._features = np.zeros((n, _F_ONE + 1))
+        self._features[:, _F_ONE] = 1.0
+        self._pursuer = np.zeros((n, 6))  # the pursuers' ECEF positions, and zero velocities
+        self._command_laws = tuple(np.repeat(self._command_law[:, None], n, axis=1))
+        self._limits_tiled = tuple(np.repeat(self._limits[:, None], n, axis=1))
 
     def close(self) -> None:
         """The replicas' FDMs are released."""
         self._runs, self._setters, self._getters = [], [], []
+        self._tile(0)
 
     @property
     def throttles(self) -> tuple[str, ...]:
@@ -237,21 +263,17 @@ class JsbsimVehicle:
         return self._y_observed
 
     def advance(self, u: np.ndarray, w: np.ndarray) -> None:
-        self._set_commands(self.stick_commands(u), self._throttle)
+        self._set_commands(self.commands(u, self._read[:, _I["vt-fps"]]))
         self._run_fdms()
         self._read = self._get_properties()
         self.target.advance(self.dt)
         self._t_s += self.dt
         self._check(self._read)
-        self._throttle = self._speed_law(self._read)
         self._set_outputs(self._read)
 
-    def _set_commands(self, commands: np.ndarray, throttle: np.ndarray) -> None:
-        """Every replica's commands (n, m) and throttle (n,), the same to every engine, written to JSBSim."""
-        n, m = commands.shape
-        values = np.empty((n, m + len(self._engines)))
-        values[:, :m], values[:, m:] = commands, throttle[:, None]
-        for set_value, value in zip(self._setters, values.ravel().tolist()):
+    def _set_commands(self, commands: np.ndarray) -> None:
+        """Every replica's `commands` (n, m + 1) written to JSBSim, the throttle to every engine."""
+        for set_value, value in zip(self._setters, commands.take(self._written, axis=1).ravel().tolist()):
             set_value(value)
 
     def _run_fdms(self) -> None:
@@ -266,23 +288,33 @@ class JsbsimVehicle:
         values = [get() for get in self._getters]
         return np.fromiter(values, float, len(values)).reshape(len(self._runs), len(READ))
 
-    def _speed_law(self, r: np.ndarray) -> np.ndarray:
-        """The throttle held over the next tick, from the replicas' airspeed now."""
-        return self.throttle_for(r[:, _I["vt-fps"]])
+    def commands(self, stick: np.ndarray, airspeed_ft_s: np.ndarray) -> np.ndarray:
+        """The JSBSim commands of pilot inputs (..., m) and of airspeeds (...) side by side, (..., m + 1): trim +
+        gain x input, clipped to [-1, 1], and the speed law's throttle, trim - K_V (V - V_trim), clipped to [0, 1]
+        (held over the tick after the airspeed's)."""
+        m = len(self._gains)
+        x = np.empty((*np.shape(stick)[:-1], m + 1))
+        x[..., :m] = stick
+        x[..., m] = airspeed_ft_s
+        tiled = self._command_laws
+        trim, slope, at, low, high = tiled if tiled[0].shape == x.shape else self._command_law
+        return np.minimum(np.maximum(trim + slope * (x - at), low), high)
 
     def stick_commands(self, stick: np.ndarray) -> np.ndarray:
-        """The JSBSim commands of pilot inputs (n, m): trim + gain x input, clipped to [-1, 1]."""
-        return _unit(self._trim_commands + self._gains * stick)
+        """The JSBSim commands of pilot inputs (..., m) (`commands`)."""
+        return self.commands(stick, self.trim.true_airspeed_ft_s)[..., :-1]
 
     def throttle_for(self, airspeed_ft_s: np.ndarray) -> np.ndarray:
-        """The speed law: trim - K_V (V - V_trim), clipped to [0, 1]."""
-        return np.minimum(np.maximum(
-            self._throttle0 - self.spec.speed_gain_per_ft_s * (airspeed_ft_s - self.trim.true_airspeed_ft_s), 0.0), 1.0)
+        """The speed law's throttle at airspeeds (...) (`commands`)."""
+        airspeed_ft_s = np.asarray(airspeed_ft_s, float)
+        return self.commands(np.zeros((*airspeed_ft_s.shape, len(self._gains))), airspeed_ft_s)[..., -1]
 
     def _check(self, r: np.ndarray) -> None:
-        """One SimulationError for the first replica that is not finite, low, fast or stalled."""
-        within = (r >= self._lower) & (r <= self._upper)  # False for a NaN too
-        if within.all():
+        """One SimulationError for the first replica that is not finite, low, fast or stalled: every READ column
+        within its limits, which a NaN or an infinite value is not."""
+        lower, upper = self._limits_tiled if self._limits_tiled[0].shape == r.shape else self._limits
+        within = (r >= lower) & (r <= upper)  # False for a NaN, and for an infinite value (NO_LIMIT is finite)
+        if np.count_nonzero(within) == within.size:
             return
         lim = self.spec.limits
         i = int(np.argmin(within.all(axis=1)))
@@ -304,31 +336,49 @@ class JsbsimVehicle:
         pm = self._design_fdm.get_property_manager()
         return np.array([[pm.get_node(p, False).get_double_value() for p in READ]])
 
-    def _line_of_sight(self, r: np.ndarray) -> np.ndarray:
-        """(mu, lambda, D, mu', lambda') per replica, rad, ft, rad/s; (n, 5). The target's position relative to the
-        pursuer and its velocity, ECEF, are rotated together into the body axes, [d, V_T] = C_be [p_T - p, V_T],
-        and d' = V_T - V - omega x d (`geometry.line_of_sight`)."""
-        position, velocity = self.target.ecef()
-        relative = np.empty((r.shape[0], 3, 2))
-        relative[:, :, 0], relative[:, :, 1] = position - r[:, 0:3], velocity
-        body = earth.body_from_ecef(r[:, 3:8]) @ relative
-        return line_of_sight(body[:, :, 0], body[:, :, 1] - r[:, 8:11], r[:, 11:14])
+    def _sight(self, r: np.ndarray, out: np.ndarray) -> None:
+        """The sight's features (`geometry.sight_features`) of the replicas' READ columns r into out[:, :N_FEATURES].
+        The target's ECEF position relative to the pursuer and its velocity are rotated together into the body
+        axes, [d; V_T] = [p_T - p; V_T,e] C_be', one C_be per replica, and the pursuer's velocity V taken away."""
+        pursuer = self._pursuer
+        pursuer[:, :3] = r[:, 0:3]
+        relative = ((self.target.ecef() - pursuer).reshape(len(r), 2, 3)
+                    @ earth.body_from_ecef(r[:, 3:8]).transpose(0, 2, 1))
+        relative[:, 1] -= r[:, 8:11]
+        sight_features(relative, r[:, 11:14], out)
+
+    def _output_map(self) -> np.ndarray:
+        """The outputs of a tick's features (`_F_READ`, ...): (features, outputs), the line of sight's from the
+        reticle (`LOS_OUTPUTS`), the READ columns scaled (`READ_OUTPUTS`), the throttle; the commands' and the
+        poses' columns 0 (`outputs` and `_set_outputs` fill them when they are observed)."""
+        M = np.zeros((_F_ONE + 1, len(self.output_signals)))
+        reticle = np.array([*self.reticle_rad, 0.0, 0.0, 0.0])  # in LOS_OF_FEATURES's columns
+        for name, (column, scale) in LOS_OUTPUTS.items():
+            M[:N_FEATURES, _COLUMN[name]] = LOS_OF_FEATURES[:, column] * scale
+            M[_F_ONE, _COLUMN[name]] = -reticle[column] * scale
+        for name, (read, scale) in READ_OUTPUTS.items():
+            M[_F_READ.start + _I[read], _COLUMN[name]] = scale
+        M[_F_THROTTLE, _COLUMN["throttle_norm"]] = 1.0
+        return M
 
     def _set_outputs(self, r: np.ndarray) -> None:
-        """The outputs at the replicas' READ columns `r`: every one (the commands' columns are filled by `outputs`)
-        and the observed ones."""
-        n = r.shape[0]
-        y = np.zeros((n, len(self.output_signals)))
-        y[:, _LOS_COLUMNS] = (self._line_of_sight(r) - self._reticle).take(_LOS_SOURCES, axis=1) * _LOS_SCALE
-        y[:, _READ_COLUMNS] = r.take(_READ_SOURCES, axis=1) * _READ_SCALE
-        y[:, _COLUMN["throttle_norm"]] = self._throttle
+        """The observed outputs at the replicas' READ columns `r`, and every output when commands or poses are
+        observed (the commands' columns are filled by `outputs`)."""
+        f = self._features
+        self._sight(r, f)
+        f[:, _F_READ] = r
+        if self._throttle_observed:
+            f[:, _F_THROTTLE] = self.throttle_for(r[:, _I["vt-fps"]])
+        if not (self._commands_observed or self._poses_observed):
+            self._y_observed = f @ self._map_observed
+            return
+        y = f @ self._map
         if self._poses_observed:
             k = len(OUTPUTS) + len(self._gains)
             origin, c_ref = self._reference
             y[:, k:k + 3] = (r[:, 0:3] - origin) @ c_ref.T
             y[:, k + 3:k + 6] = r[:, 5:8] * DEG
-            position, _ = self.target.ecef()
-            y[:, k + 6:k + 9] = c_ref @ (position - origin)
+            y[:, k + 6:k + 9] = c_ref @ (self.target.ecef()[:3] - origin)
             y[:, k + 9:k + 12] = self.target.euler_rad() * DEG
         self._y, self._y_observed = y, y.take(self._observed, axis=1)
 
