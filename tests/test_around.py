@@ -125,9 +125,9 @@ def test_exogenous_inputs_and_display_offsets_around_a_vehicle_to_rounding(case,
 def test_a_pilot_without_displays_flies_around_the_vehicle(a4):
     """The hands-off pilot has a discrete map but no displays: around the vehicle its tick makes 5 calls in place
     of the blocks' 7 to 9 (measured 1.06x at 1 replica), and its run is the generic loop's."""
-    loop, result, signals, scores, _ = flown(a4, "none", 1, duration=0.5)
-    _, expected, reference, reference_scores, _ = flown(a4, "none", 1, generic=True, duration=0.5)
-    assert loop.fused is None and result == expected and result.n_ticks == 50
+    loop, result, signals, scores, _ = flown(a4, "none", 1, duration=1.0)
+    _, expected, reference, reference_scores, _ = flown(a4, "none", 1, generic=True, duration=1.0)
+    assert loop.fused is None and result == expected and result.n_ticks == 100
     assert np.max(np.abs(signals - reference)) <= 1e-9 * np.max(np.abs(reference))
     for name in a4.scores:
         np.testing.assert_allclose(scores[name], reference_scores[name], rtol=1e-9, atol=0)
