@@ -13,8 +13,12 @@ to the earth in body axes; omega = (P, Q, R)):
 Expanded, mu' = mu (U - U_T)/D + (W - W_T)/D - Q + P lambda + mu (-Q mu - R lambda), and lambda' likewise:
 Appendix A's rate equations are these without the last (second-order) terms.
 
-All five are affine in the sight's nine features (`sight_features`): the target's position and rate over its
-range, [1, Y_T, Z_T, X_T', Y_T', Z_T'] / X_T, the range X_T, and (Y_T / X_T)(X_T' / X_T), (Z_T / X_T)(X_T' / X_T),
+All five are affine in the sight's features (`sight_features`): with g = V_T - V, and y, z, g_x, g_y, g_z the
+target's position and velocity components over its range X_T,
+
+    mu = -z,   lambda = y,   D = X_T,
+    lambda' = g_y - R + P z - y g_x + Q y z - R y^2,   mu' = -(g_z - P y + Q - z g_x + Q z^2 - R y z),
+
 so that a vehicle forms all its outputs from them by one product (`LOS_OF_FEATURES`).
 """
 
@@ -22,38 +26,30 @@ from __future__ import annotations
 
 import numpy as np
 
-#: omega x d = (omega[W] d[D])[:3] - (omega[W] d[D])[3:]: component i is omega_(i+1) d_(i+2) - omega_(i+2) d_(i+1)
-_W, _D = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])
-#: the number of `sight_features`
-N_FEATURES = 9
-#: (mu, lambda, D, mu', lambda') = features @ LOS_OF_FEATURES: mu = -Z/X, lambda = Y/X, D = X,
-#: mu' = -(Z'/X - (Z/X)(X'/X)), lambda' = Y'/X - (Y/X)(X'/X)
-LOS_OF_FEATURES = np.array([
-    # mu  lambda  D   mu'  lambda'
-    [0.0, 0.0, 0.0, 0.0, 0.0],    # 1
-    [0.0, 1.0, 0.0, 0.0, 0.0],    # Y/X
-    [-1.0, 0.0, 0.0, 0.0, 0.0],   # Z/X
-    [0.0, 0.0, 0.0, 0.0, 0.0],    # X'/X
-    [0.0, 0.0, 0.0, 0.0, 1.0],    # Y'/X
-    [0.0, 0.0, 0.0, -1.0, 0.0],   # Z'/X
-    [0.0, 0.0, 1.0, 0.0, 0.0],    # X
-    [0.0, 0.0, 0.0, 0.0, -1.0],   # (Y/X)(X'/X)
-    [0.0, 0.0, 0.0, 1.0, 0.0],    # (Z/X)(X'/X)
-])
+#: the sight's features: [1, y, z, g_x, g_y, g_z] (the target's position and velocity over its range X_T), X_T,
+#: the body rates (P, Q, R), then the products of `_PRODUCTS`
+N_FEATURES = 18
+#: the products, each of three features: P z, y g_x, Q y z, R y^2, P y, z g_x, Q z^2, R y z
+_PRODUCTS = tuple(np.array([(7, 2, 0), (1, 3, 0), (8, 1, 2), (9, 1, 1), (7, 1, 0), (2, 3, 0), (8, 2, 2), (9, 1, 2)]).T)
+#: (mu, lambda, D, mu', lambda') = features @ LOS_OF_FEATURES (module docstring)
+LOS_OF_FEATURES = np.zeros((N_FEATURES, 5))
+LOS_OF_FEATURES[[2, 1, 6], [0, 1, 2]] = -1.0, 1.0, 1.0
+LOS_OF_FEATURES[[5, 8, 14, 15, 16, 17], 3] = -1.0, -1.0, 1.0, 1.0, -1.0, 1.0   # mu'
+LOS_OF_FEATURES[[4, 9, 10, 11, 12, 13], 4] = 1.0, -1.0, 1.0, -1.0, 1.0, -1.0   # lambda'
 
 
 def sight_features(relative_body: np.ndarray, omega: np.ndarray, out: np.ndarray) -> None:
-    """The sight's features (module docstring) into out (n, N_FEATURES) from the target's position d (ft) and
-    velocity relative to the pursuer V_T - V (ft/s) in body axes, relative_body (n, 2, 3), which is left holding
-    [d; d'], and the body rates omega (n, 3) (rad/s)."""
+    """The sight's features into out[:, :N_FEATURES] (n, >= N_FEATURES) from the target's position d (ft) and
+    velocity relative to the pursuer V_T - V (ft/s) in body axes, relative_body (n, 2, 3), and the body rates
+    omega (n, 3) (rad/s)."""
     n = relative_body.shape[0]
-    d, rate = relative_body[:, 0], relative_body[:, 1]
-    products = omega.take(_W, axis=1) * d.take(_D, axis=1)
-    rate -= products[:, :3]
-    rate += products[:, 3:]
-    np.divide(relative_body.reshape(n, 6), d[:, :1], out=out[:, :6])
-    out[:, 6] = d[:, 0]
-    np.multiply(out[:, 1:3], out[:, 3:4], out=out[:, 7:9])
+    np.divide(relative_body.reshape(n, 6), relative_body[:, 0, :1], out=out[:, :6])
+    out[:, 6] = relative_body[:, 0, 0]
+    out[:, 7:10] = omega
+    first, second, third = _PRODUCTS
+    products = out.take(first, axis=1) * out.take(second, axis=1)
+    products *= out.take(third, axis=1)
+    out[:, 10:18] = products
 
 
 def line_of_sight(d_body: np.ndarray, v_relative_body: np.ndarray, omega: np.ndarray) -> np.ndarray:

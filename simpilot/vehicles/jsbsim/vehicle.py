@@ -210,6 +210,7 @@ class JsbsimVehicle:
         self._poses_observed = bool(np.any(self._observed >= first_pose))  # computed only when asked for
         self._map_observed = np.ascontiguousarray(self._map[:, self._observed])
         self._throttle_observed = bool(np.any(self._observed == _COLUMN["throttle_norm"]))
+        self._read_observed = bool(np.any(self._map_observed[_F_READ]))
         if len(self._features):  # replicas flying: their outputs now, as observed
             self._set_outputs(self._read)
         else:
@@ -366,7 +367,8 @@ class JsbsimVehicle:
         observed (the commands' columns are filled by `outputs`)."""
         f = self._features
         self._sight(r, f)
-        f[:, _F_READ] = r
+        if self._read_observed:
+            f[:, _F_READ] = r
         if self._throttle_observed:
             f[:, _F_THROTTLE] = self.throttle_for(r[:, _I["vt-fps"]])
         if not (self._commands_observed or self._poses_observed):
