@@ -480,7 +480,7 @@ class AroundSystem:
 
     def step(self, record: np.ndarray, after: np.ndarray) -> None:
         """The state rows of `after`, the next tick's record, from `record` (rows, n_replicas): F record."""
-        np.take(record, self.sources, axis=0, out=after[self._copied], mode="clip")
+        record.take(self.sources, axis=0, out=after[self._copied], mode="clip")
         np.dot(self.dense_step, record, out=after[self._rest])
 
     def pays(self, n_replicas: int, replaced_calls: int) -> bool:
