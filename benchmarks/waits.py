@@ -93,7 +93,7 @@ def suite_seconds(tree: Path) -> float:
         clone = Path(tmp) / "clone"
         subprocess.run(["git", "clone", "-q", str(tree), str(clone)], check=True)
         t0 = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "pytest", "-q"], cwd=clone, env=_environment(clone),
+        done = subprocess.run([sys.executable, "-m", "pytest"], cwd=clone, env=_environment(clone),
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         wall = time.perf_counter() - t0
     print(f"  suite in {tree.name}: {done.stdout.strip().splitlines()[-1] if done.stdout.strip() else 'no output'}")

@@ -219,6 +219,30 @@ def test_limits_stop_the_run_naming_replica_and_cause(change, message):
         fly(v, 0.05, n=2)
 
 
+def test_the_commands_are_trim_plus_gain_times_the_stick_and_the_speed_law_clipped(vehicle):
+    """command = trim + per_unit x stick in [-1, 1] and throttle = trim - K_V (V - V_trim) in [0, 1], the same on
+    the replicas' tiled constants as on one row at a time, and what the FDMs are given."""
+    spec, t = vehicle.spec, vehicle.trim
+    trim = np.array([t.commands.get(c.property, 0.0) for c in spec.controls])
+    gains = np.array([c.per_unit for c in spec.controls])
+    stick = np.array([[0.0, 0.0, 0.0], [0.5, -0.3, 0.2], [100.0, 100.0, 100.0], [-100.0, -100.0, -100.0]])
+    airspeed = t.true_airspeed_ft_s + np.array([0.0, 5.0, -1e4, 1e4])
+    want = np.column_stack([np.clip(trim + gains * stick, -1.0, 1.0), np.clip(
+        t.commands[vehicle.throttles[0]] - spec.speed_gain_per_ft_s * (airspeed - t.true_airspeed_ft_s), 0.0, 1.0)])
+    assert 0.0 < want[1, -1] < 1.0 and np.all(np.abs(want[2:, :-1]) == 1.0) and set(want[2:, -1]) == {0.0, 1.0}
+    vehicle.observe(["mu_deg"])
+    vehicle.reset(np.random.default_rng(0), 4)
+    np.testing.assert_array_equal(vehicle.commands(stick, airspeed), want)  # the replicas' tiled constants
+    for i in range(4):
+        np.testing.assert_array_equal(vehicle.commands(stick[i], airspeed[i]), want[i])
+        np.testing.assert_array_equal(vehicle.stick_commands(stick[i]), np.clip(trim + gains * stick[i], -1.0, 1.0))
+        assert vehicle.throttle_for(airspeed[i]) == want[i, -1]
+    vehicle.advance(stick, np.zeros((4, 0)))  # the throttle from the airspeed at reset, the trimmed one
+    fdm = vehicle._runs[1].__self__
+    assert [fdm[c.property] for c in spec.controls] == pytest.approx(want[1, :-1], abs=1e-12)
+    assert fdm[vehicle.throttles[0]] == pytest.approx(t.commands[vehicle.throttles[0]], abs=1e-6)
+
+
 def test_nan_stops_the_run(vehicle):
     fly(vehicle, 0.02)
     vehicle._read[0, 9] = math.nan
