@@ -479,18 +479,20 @@ class Loop:
             operand[:, m + n_y:] = R[ticks, rows_e]
             return np.matmul(S, operand).transpose(0, 2, 1)
 
-        def flush(ticks: int) -> None:
-            """The sinks given the span's first `ticks` ticks, when they take blocks."""
+        def flush() -> None:
+            """The sinks given the span's ticks run since they were last given any, when they take blocks."""
+            nonlocal recorded
+            ticks = k - recorded
             if blocks and ticks:
-                values = signals(slice(0, ticks))
+                values, recorded = signals(slice(0, ticks)), k
                 for sink, cols in sinks:
                     sink.record_block(k - ticks, values if cols is None else values[:, :, cols])
 
-        k = j = span = 0
+        k = j = span = recorded = 0
         try:
             while k < n_ticks and not self._stop:
                 if j == span:  # the next simulated second's disturbance outputs and noises
-                    flush(span)
+                    flush()
                     R[0, rows_state] = R[span, rows_state]
                     span, j = min(check_every, n_ticks - k), 0
                     R[:span, rows_e] = disturbance.outputs_over(span).transpose(0, 2, 1)
@@ -521,7 +523,7 @@ class Loop:
                 advance(held, w)
                 k, j = k + 1, j + 1
         finally:
-            flush(j)
+            flush()
         return k
 
     def _spans(self, n_ticks, n_replicas, recording, sink_names, records, progress, copies) -> int:

@@ -78,22 +78,18 @@ def _factor_columns() -> np.ndarray:
     """Where `body_from_ecef`'s factors are found among the columns [0, 1, -1, cos a, sin a] of its table, a = (lat,
     lon, roll, pitch, yaw): the entries of N = ned_from_ecef(lat, lon), then the first and second terms of those
     of B = body_from_ned(roll, pitch, yaw), each entry or term a product of three; (3, 27), factor by factor."""
-    zero, one, minus = (0, 0, 0), (1, 1, 1), (2, 2, 2)
-
-    def cos(k):
-        return 3 + k
-
-    def sin(k):
-        return 8 + k
+    one, minus = 1, 2
+    zero = (0, 0, 0)
     lat, lon, roll, pitch, yaw = range(5)
-    n = [(minus[0], sin(lat), cos(lon)), (minus[0], sin(lat), sin(lon)), (1, 1, cos(lat)),
-         (minus[0], 1, sin(lon)), (1, 1, cos(lon)), zero,
-         (minus[0], cos(lat), cos(lon)), (minus[0], cos(lat), sin(lon)), (minus[0], 1, sin(lat))]
-    b_first = [(1, cos(pitch), cos(yaw)), (1, cos(pitch), sin(yaw)), (minus[0], 1, sin(pitch)),
-               (sin(roll), sin(pitch), cos(yaw)), (sin(roll), sin(pitch), sin(yaw)), (1, sin(roll), cos(pitch)),
-               (cos(roll), sin(pitch), cos(yaw)), (cos(roll), sin(pitch), sin(yaw)), (1, cos(roll), cos(pitch))]
-    b_second = [zero, zero, zero, (minus[0], cos(roll), sin(yaw)), (one[0], cos(roll), cos(yaw)), zero,
-                (1, sin(roll), sin(yaw)), (minus[0], sin(roll), cos(yaw)), zero]
+    cos, sin = [3 + k for k in range(5)], [8 + k for k in range(5)]
+    n = [(minus, sin[lat], cos[lon]), (minus, sin[lat], sin[lon]), (one, one, cos[lat]),
+         (minus, one, sin[lon]), (one, one, cos[lon]), zero,
+         (minus, cos[lat], cos[lon]), (minus, cos[lat], sin[lon]), (minus, one, sin[lat])]
+    b_first = [(one, cos[pitch], cos[yaw]), (one, cos[pitch], sin[yaw]), (minus, one, sin[pitch]),
+               (sin[roll], sin[pitch], cos[yaw]), (sin[roll], sin[pitch], sin[yaw]), (one, sin[roll], cos[pitch]),
+               (cos[roll], sin[pitch], cos[yaw]), (cos[roll], sin[pitch], sin[yaw]), (one, cos[roll], cos[pitch])]
+    b_second = [zero, zero, zero, (minus, cos[roll], sin[yaw]), (one, cos[roll], cos[yaw]), zero,
+                (one, sin[roll], sin[yaw]), (minus, sin[roll], cos[yaw]), zero]
     return np.array(n + b_first + b_second).T
 
 
