@@ -28,9 +28,9 @@ the numbers agree to rounding. In a large batch the tiles' zeros cost more than 
 (`FusedSystem.pays`).
 
 Around a vehicle that has no exact discrete map (JSBSim's), the pilot's map, its displays' and the sink signals'
-combinations still fold into one product per tick for the pilot and one for the signals (`AroundSystem`), with the
-vehicle's outputs entering each tick; they are dense (the JSBSim A-4's OCM: 212 x 225), so this pays for one
-replica only.
+combinations still fold into one system (`AroundSystem`), with the vehicle's outputs entering each tick: the states
+its map copies gathered and one product for the rest per tick (the JSBSim A-4's OCM: 186 of 212 rows gathered, a
+26 x 225 product), the sink signals one product a simulated second at a time; it pays for one replica only.
 """
 
 from __future__ import annotations

@@ -40,10 +40,10 @@ products then cover all their replicas at once, which is faster than a run per b
 
 A headless run whose vehicle has no exact discrete map (JSBSim's; a linear vehicle with forcings of its own) but
 whose pilot, disturbance and plans would fuse is flown around the vehicle instead (`fused.AroundSystem`: the
-pilot and its displays one product per tick, the sink signals another, the vehicle stepped as it is; the same
-numbers to rounding, ticks, checks, progress and stops as here) where its dense products pay against the calls of
-the blocks they replace (`AroundSystem.pays`: at one replica, the JSBSim A-4's OCM 1.09x faster); `around` is then
-that system.
+pilot and its displays one gather and one product per tick, the sink signals another product, the vehicle stepped
+as it is; the same numbers to rounding, ticks, checks, progress and stops as here) where its products pay against
+the calls of the blocks they replace (`AroundSystem.pays`: at one replica, the JSBSim A-4's OCM 1.30x faster);
+`around` is then that system.
 """
 
 from __future__ import annotations
@@ -499,13 +499,12 @@ class Loop:
                     if around.noise_inputs:
                         R[:span, rows_n] = pilot.noises(span).transpose(0, 2, 1)
                 record, after = R[j], R[j + 1]
-                forcing = record[rows_e].T
-                w = forcing[:, exogenous] if has_exogenous else no_exogenous
+                w = record[rows_e].T[:, exogenous] if has_exogenous else no_exogenous
                 y = outputs(held, w)
                 record[rows_y] = y.T
                 checking = j == 0
                 if checking:
-                    shown = displays_plan.evaluate(y, forcing, held)
+                    shown = displays_plan.evaluate(y, record[rows_e].T, held)
                 step(record, after)
                 controls = after[rows_u].T
                 held[:, control_cols] = controls
