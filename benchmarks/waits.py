@@ -12,7 +12,9 @@ of the machine's speed affects both alike; the other commit is checked out into 
 * a throughput: a figure printed by a snippet that uses only what both trees have (``load_task``, ``Loop``,
   ``ScoreAccumulator``), the best of three runs inside its process: the crossover loop's replica-seconds per
   second at 1 and 1,000 replicas on the F-14, and the JSBSim A-4's real-time factor per FDM with the OCM at 1
-  and 50 replicas (simulated seconds each FDM advances per wall second).
+  and 50 replicas (simulated seconds each FDM advances per wall second), over a whole run of the task (its 20 s
+  run-in and 81.92 s scoring window, as ``simpilot run`` and ``montecarlo`` fly it), and at 50 replicas over 4 s
+  as well, where building the 50 FDMs (1.4-2 ms each, in the run's reset) is a quarter of the run.
 * the suite (``--suite``): the README's test command in a fresh clone of each tree, with this virtualenv.
 
 Printed per row: the minimum and median of each tree, the median of the pairwise ratios (other / this for a
@@ -34,13 +36,15 @@ from common import baseline_worktree
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = "import sys; from simpilot.cli import main; raise SystemExit(main(sys.argv[1:]))"
-#: a loop's throughput: argv task, pilot, replicas, sim seconds; prints n x duration / best wall (replica-s/s)
+#: a loop's throughput: argv task, pilot, replicas, sim seconds ("whole": the task's run-in and scoring window, as
+#: `simpilot run` and `montecarlo` fly it); prints n x duration / best wall (replica-s/s)
 THROUGHPUT = """
 import sys, time
 from simpilot.loop import Loop
 from simpilot.sinks.scores import ScoreAccumulator
 from simpilot.task import load_task
-task = load_task(sys.argv[1]); pilot = task.make_pilot(sys.argv[2]); n, duration = int(sys.argv[3]), float(sys.argv[4])
+task = load_task(sys.argv[1]); pilot = task.make_pilot(sys.argv[2])
+n, duration = int(sys.argv[3]), (task.duration_s if sys.argv[4] == "whole" else float(sys.argv[4]))
 loop = Loop(task.make_vehicle(), task.make_disturbance(), pilot, task.signals, task.dt_s)
 walls = []
 for _ in range(3):
@@ -56,8 +60,9 @@ ROWS = {
     "run_f14_no_log": ("command", ["run", F14, "--no-log"], False, "<= 0.8 s", "s"),
     "loop_crossover_1": ("throughput", [F14, "crossover", "1", "20"], False, ">= 1,500", "replica-s/s"),
     "loop_crossover_1000": ("throughput", [F14, "crossover", "1000", "20"], False, "not slower", "replica-s/s"),
-    "jsbsim_a4_ocm_1": ("throughput", [A4, "ocm", "1", "10"], False, ">= 150x", "x real time"),
-    "jsbsim_a4_ocm_50": ("throughput", [A4, "ocm", "50", "4"], False, ">= 500x per FDM", "x real time"),
+    "jsbsim_a4_ocm_1": ("throughput", [A4, "ocm", "1", "whole"], False, ">= 150x", "x real time"),
+    "jsbsim_a4_ocm_50": ("throughput", [A4, "ocm", "50", "whole"], False, ">= 500x per FDM", "x real time"),
+    "jsbsim_a4_ocm_50_4s": ("throughput", [A4, "ocm", "50", "4"], False, "", "x real time"),
     "predict_ah1_hover": ("command", ["predict", "{root}/tasks/ah1_hover.toml", "--pilot", "ocm"], False, "<= 5 s", "s"),
     "predict_f14_structural": ("command", ["predict", F14, "--pilot", "structural"], False, "", "s"),
     "hq_hess_table1": ("command", ["hq", "{root}/tasks/hess_table1.toml"], False, "<= 10 s", "s"),

@@ -100,10 +100,13 @@ def test_prescribed_path_in_blocks_is_the_tick_by_tick_path(vehicle):
     target.reset()
 
 
-def test_body_from_ecef_is_the_euler_rotation_times_the_local_frame():
+def test_ecef_from_body_is_the_euler_rotation_times_the_local_frame_transposed():
     angles = np.random.default_rng(5).uniform(-math.pi, math.pi, (7, 5))
-    want = [earth.body_from_ned(*a[2:]) @ earth.ned_from_ecef(*a[:2]) for a in angles]
-    np.testing.assert_allclose(earth.body_from_ecef(angles), want, rtol=0, atol=1e-12)
+    want = [(earth.body_from_ned(*a[2:]) @ earth.ned_from_ecef(*a[:2])).T for a in angles]
+    np.testing.assert_allclose(earth.ecef_from_body(angles), want, rtol=0, atol=1e-15)
+    table = earth.trig_table(7)
+    for _ in range(2):  # a table used again gives the same
+        np.testing.assert_array_equal(earth.ecef_from_body(angles, table), earth.ecef_from_body(angles))
 
 
 def test_the_replicas_geometry_on_arrays_is_the_scalar_geometry(vehicle):

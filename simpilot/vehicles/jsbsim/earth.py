@@ -75,9 +75,10 @@ def body_from_ned(roll_rad, pitch_rad, yaw_rad) -> np.ndarray:
 
 
 def _factor_columns() -> np.ndarray:
-    """Where `body_from_ecef`'s factors are found among the columns [0, 1, -1, cos a, sin a] of its table, a = (lat,
-    lon, roll, pitch, yaw): the entries of N = ned_from_ecef(lat, lon), then the first and second terms of those
-    of B = body_from_ned(roll, pitch, yaw), each entry or term a product of three; (3, 27), factor by factor."""
+    """Where `ecef_from_body`'s factors are found among the columns [0, 1, -1, cos a, sin a] of its table, a = (lat,
+    lon, roll, pitch, yaw): the entries of [N' N'] (3 x 6, N = ned_from_ecef(lat, lon)), then those of [B1'; B2']
+    (6 x 3), B = B1 + B2 = body_from_ned(roll, pitch, yaw) split into the first and second terms of its entries, each
+    entry or term a product of three; (3, 36), factor by factor."""
     one, minus = 1, 2
     zero = (0, 0, 0)
     lat, lon, roll, pitch, yaw = range(5)
@@ -90,22 +91,37 @@ def _factor_columns() -> np.ndarray:
                (cos[roll], sin[pitch], cos[yaw]), (cos[roll], sin[pitch], sin[yaw]), (one, cos[roll], cos[pitch])]
     b_second = [zero, zero, zero, (minus, cos[roll], sin[yaw]), (one, cos[roll], cos[yaw]), zero,
                 (one, sin[roll], sin[yaw]), (minus, sin[roll], cos[yaw]), zero]
-    return np.array(n + b_first + b_second).T
+
+    def transposed(m):
+        return [m[3 * j + i] for i in range(3) for j in range(3)]
+    n_t = transposed(n)
+    n_twice = [n_t[3 * i + j] for i in range(3) for _ in range(2) for j in range(3)]
+    return np.array(n_twice + transposed(b_first) + transposed(b_second)).T
 
 
 _FACTORS = _factor_columns().ravel()
+#: the table's constant columns (`trig_table`)
 _CONSTANTS = np.array([0.0, 1.0, -1.0])
 
 
-def body_from_ecef(angles_rad: np.ndarray) -> np.ndarray:
-    """body_from_ned(roll, pitch, yaw) @ ned_from_ecef(lat, lon) for rows (lat, lon, roll, pitch, yaw) of
-    `angles_rad` (n, 5): both matrices' entries formed at once as products of the angles' sines and cosines
-    (one of each per angle), as those functions form them, and one product of the two; (n, 3, 3)."""
-    n = angles_rad.shape[0]
+def trig_table(n: int) -> np.ndarray:
+    """A table for `ecef_from_body` of n rows of angles: its constant columns set, (n, 13)."""
     table = np.empty((n, 13))
     table[:, :3] = _CONSTANTS
+    return table
+
+
+def ecef_from_body(angles_rad: np.ndarray, table: np.ndarray | None = None) -> np.ndarray:
+    """(body_from_ned(roll, pitch, yaw) @ ned_from_ecef(lat, lon))' for rows (lat, lon, roll, pitch, yaw) of
+    `angles_rad` (n, 5), so that row vectors of ECEF components times it are body components: both matrices'
+    entries formed at once as products of the angles' sines and cosines (one of each per angle), as those
+    functions form them, and C' = N' B' = [N' N'] [B1'; B2'] one product; (n, 3, 3). `table` (`trig_table(n)`)
+    saves making one."""
+    n = angles_rad.shape[0]
+    if table is None:
+        table = trig_table(n)
     np.cos(angles_rad, out=table[:, 3:8])
     np.sin(angles_rad, out=table[:, 8:13])
-    f = table.take(_FACTORS, axis=1).reshape(n, 3, 27)
+    f = table.take(_FACTORS, axis=1).reshape(n, 3, 36)
     p = f[:, 0] * f[:, 1] * f[:, 2]
-    return (p[:, 9:18] + p[:, 18:]).reshape(n, 3, 3) @ p[:, :9].reshape(n, 3, 3)
+    return p[:, :18].reshape(n, 3, 6) @ p[:, 18:].reshape(n, 6, 3)

@@ -9,7 +9,7 @@ trim, so they are 0 at the operating point, as the linear F-14 model's perturbat
 
 A tick works on arrays over the replicas: the commands are written and the states read through the JSBSim
 property nodes taken at reset, and the geometry rotates the target's ECEF position and velocity relative to
-every replica's into its body axes by one C_be per replica (`earth.body_from_ecef`). The outputs are then an
+every replica's into its body axes by one C_be per replica (`earth.ecef_from_body`). The outputs are then an
 affine map of the sight's features (`geometry.sight_features`), the states read and the throttle: one product
 per tick (`_output_map`).
 
@@ -243,6 +243,7 @@ class JsbsimVehicle:
         self._features = np.zeros((n, _F_ONE + 1))
         self._features[:, _F_ONE] = 1.0
         self._pursuer = np.zeros((n, 6))  # the pursuers' ECEF positions, and zero velocities
+        self._trig = earth.trig_table(n)
         self._command_laws = tuple(np.repeat(self._command_law[:, None], n, axis=1))
         self._limits_tiled = tuple(np.repeat(self._limits[:, None], n, axis=1))
 
@@ -343,8 +344,7 @@ class JsbsimVehicle:
         axes, [d; V_T] = [p_T - p; V_T,e] C_be', one C_be per replica, and the pursuer's velocity V taken away."""
         pursuer = self._pursuer
         pursuer[:, :3] = r[:, 0:3]
-        relative = ((self.target.ecef() - pursuer).reshape(len(r), 2, 3)
-                    @ earth.body_from_ecef(r[:, 3:8]).transpose(0, 2, 1))
+        relative = (self.target.ecef() - pursuer).reshape(len(r), 2, 3) @ earth.ecef_from_body(r[:, 3:8], self._trig)
         relative[:, 1] -= r[:, 8:11]
         sight_features(relative, r[:, 11:14], out)
 
