@@ -96,7 +96,7 @@ def suite_seconds(tree: Path) -> float:
     """The README's test command's wall time in a fresh clone of `tree` (its committed state), this virtualenv."""
     with tempfile.TemporaryDirectory() as tmp:
         clone = Path(tmp) / "clone"
-        subprocess.run(["git", "clone", "-q", str(tree), str(clone)], check=True)
+        subprocess.run(["git", "-c", "advice.detachedHead=false", "clone", "-q", str(tree), str(clone)], check=True)
         t0 = time.perf_counter()
         done = subprocess.run([sys.executable, "-m", "pytest"], cwd=clone, env=_environment(clone),
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -217,8 +217,11 @@ class JsbsimVehicle:
             self._y_observed = self._y.take(self._observed, axis=1)
 
     def reset(self, rng: np.random.Generator, n_replicas: int) -> None:
-        """Fresh FDMs at the trimmed state (JSBSim keeps engine state across run_ic, so a reused FDM would not
-        repeat its run), and the property nodes every tick writes and reads, replica after replica."""
+        """Fresh FDMs at the trimmed state, and the property nodes every tick writes and reads, replica after replica.
+        An FDM flown before is not reused: JSBSim's reset_to_initial_conditions puts the rotational integrators back
+        to Euler, keeps the gear's state, and keeps the initial-condition object, whose setters start from its last
+        values (a ~1e-12 ft/s wind is left in it), so a reset FDM leaves a fresh one's run in the last bits (JSBSim
+        1.3.3; found exact only with a sequence of internals that this vehicle does not rely on)."""
         fdms = []
         for _ in range(n_replicas):
             fdm = make_fdm(self.spec.aircraft, self.fdm_dt_s)
