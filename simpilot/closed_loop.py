@@ -39,6 +39,8 @@ from .plant import DesignPlant, Forcing
 #: neuromuscular corner is negligible past 1e4 rad/s; below 1e-4 rad/s a spectrum flat at S(0) leaves
 #: out S(0) 1e-4 / pi of the variance (2e-4 of the F-14 reticle's)
 OMEGA = np.logspace(-4, 4, 40001)
+#: frequencies of OMEGA per block of its transfers
+GRID_BLOCK = 2000
 #: a constant forcing's response is taken here (rad/s): a vehicle's free integrators make w = 0 singular, and
 #: the loop's slowest mode (> 1e-3 rad/s where a run can settle) is far above it
 FORCING_DC_RAD_S = 1e-7
@@ -209,19 +211,35 @@ class FrequencyLoop:
     def display_rows(self, names: Sequence[str]) -> list[int]:
         return self.plant.model.output_index(list(names))
 
-    def transfers(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def transfers(self, omega: np.ndarray, Y: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(T_d, T_n): every signal (outputs, then controls) per unit disturbance state and per unit
-        remnant of each control, shapes (n_omega, n_signals, n_d) and (n_omega, n_signals, n_controls)."""
+        remnant of each control, shapes (n_omega, n_signals, n_d) and (n_omega, n_signals, n_controls); Y the
+        describing function at omega when given (evaluated here otherwise)."""
         n_u = self._f.B_u.shape[1]
         Pyu, Pyd = self.plant_response(omega)
-        Y = self.Y(np.asarray(omega, float))
+        Y = self.Y(np.asarray(omega, float)) if Y is None else Y
         S = np.linalg.inv(np.eye(n_u) - Y @ Pyu[:, self._disp])  # u = S (Y P_ed x_d + n)
         Tud = S @ Y @ Pyd[:, self._disp]
         return (np.concatenate([Pyd + Pyu @ Tud, Tud], axis=1), np.concatenate([Pyu @ S, S], axis=1))
 
     @cached_property
-    def _on_grid(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.transfers(OMEGA)
+    def _on_grid(self) -> tuple[np.ndarray | None, np.ndarray]:
+        """On OMEGA: the filtered noise's sum_k |T_d H_x,k|^2 W (n_omega, n_signals; None for sines) and |T_n|^2
+        (n_omega, n_signals, n_controls), the transfers taken `GRID_BLOCK` frequencies at a time, which keeps the
+        arrays in the caches (the whole grid at once: ~100 MB a response). The describing function is evaluated on
+        the whole grid: it need not be pointwise (the structural pilot's averaged phase is unwrapped along it)."""
+        dist = self.plant.disturbance
+        Y = self.Y(OMEGA)
+        noise, remnant = [], []
+        for start in range(0, len(OMEGA), GRID_BLOCK):
+            block = slice(start, start + GRID_BLOCK)
+            w = OMEGA[block]
+            T_d, T_n = self.transfers(w, Y[block])
+            remnant.append(np.abs(T_n) ** 2)
+            if dist.sines is None:  # the filter's state responses to its noise inputs: their powers add
+                H_x = dist.filter.state_responses(w)
+                noise.append(np.sum(np.abs(np.einsum("fsd,fdk->fsk", T_d, H_x)) ** 2, axis=2) * dist.filter.intensity)
+        return (np.concatenate(noise) if noise else None), np.concatenate(remnant)
 
     def disturbance_mean_squares(self) -> np.ndarray:
         """E[s^2] of every signal from the disturbance alone: the sum over the sines of |T_d g|^2 / 2,
@@ -231,11 +249,8 @@ class FrequencyLoop:
         if dist.sines is not None:
             T_d, _ = self.transfers(dist.sines.omega_rad_s)
             return np.sum(np.abs(np.einsum("fsd,fd->fs", T_d, dist.state_amplitudes)) ** 2, axis=0) / 2
-        T_d, _ = self._on_grid
-        f = dist.filter
-        H_x = f.state_responses(OMEGA)  # (n_omega, n_d, noise inputs): their powers add
-        power = np.sum(np.abs(np.einsum("fsd,fdk->fsk", T_d, H_x)) ** 2, axis=2)
-        return np.trapezoid(power * f.intensity * OMEGA[:, None], np.log(OMEGA), axis=0) / np.pi
+        power, _ = self._on_grid
+        return np.trapezoid(power * OMEGA[:, None], np.log(OMEGA), axis=0) / np.pi
 
     def forcing_responses(self) -> list[tuple["Forcing", np.ndarray]]:
         """Each of the vehicle's forcings (`plant.Forcing`) with the complex amplitude of every signal's steady-state
@@ -270,5 +285,5 @@ class FrequencyLoop:
     def remnant_mean_squares(self, spectra: np.ndarray) -> np.ndarray:
         """E[s^2] of every signal per remnant source: spectra (n_omega on `omega`, n_controls) are the
         two-sided PSDs injected at each control; returns (n_signals, n_controls)."""
-        _, T_n = self._on_grid
-        return np.trapezoid(np.abs(T_n) ** 2 * spectra[:, None, :] * OMEGA[:, None, None], np.log(OMEGA), axis=0) / np.pi
+        _, gain = self._on_grid
+        return np.trapezoid(gain * spectra[:, None, :] * OMEGA[:, None, None], np.log(OMEGA), axis=0) / np.pi

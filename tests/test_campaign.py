@@ -23,6 +23,7 @@ from simpilot.results_table import ResultsTable
 from simpilot.runner import chunk_jobs, concatenate, run_scores
 from simpilot.task import load_task
 
+pytestmark = pytest.mark.xdist_group("campaign")  # one worker starts `cluster` and flies `long_reference` once
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "tasks" / "lab_ks_tracking.toml"
 # observation noise x delay, as the F-14 campaign of docs/guide/monte-carlo.md, on the laboratory task (designs take 0.1 s)

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from simpilot.cli import main
 from simpilot.sinks.mcap_log import read_log, recover
 from tests.conftest import ROOT, SMALL, TASK
 
@@ -49,28 +50,23 @@ def wait_for_ticks(partial, min_bytes=150_000, timeout=60):
     raise AssertionError(f"{partial} never grew")
 
 
-@pytest.fixture(scope="module")
-def uncut(tmp_path_factory):
-    """The uninterrupted run every cut run must be a prefix of (same seed; the signals do not depend on the
-    duration): as long as the cut runs (the fused run logs about 70,000 ticks a second here, so a kill 0.3 s after
-    the first chunks once came at tick 32,202, past a 300 s run's end)."""
-    folder = tmp_path_factory.mktemp("uncut")
-    proc = simpilot("run", SMALL, "--duration", LONG_S, "--seed", 4, "--log", "full.mcap", cwd=folder)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 0, err
-    return read_log(folder / "full.mcap")
-
-
-def assert_prefix(log, full):
+def assert_prefix(log, folder):
+    """`log` (cut) is a prefix of the uninterrupted run of the same seed, flown here in this process a second
+    longer than the cut run got (the signals do not depend on the duration)."""
+    folder.mkdir()
+    full_path = folder / "uncut.mcap"
+    duration = f"{log.time_s[-1] + 1.0:.2f}" if log.time_s.size else "1"
+    assert main(["run", str(SMALL), "--duration", duration, "--seed", "4", "--log", str(full_path)]) == 0
+    full = read_log(full_path)
     n = log.time_s.size
-    assert 0 < n < full.time_s.size, "cut after the uncut run's end: the kill came too late to compare"
+    assert 0 < n < full.time_s.size
     np.testing.assert_array_equal(log.time_s, full.time_s[:n])
     for name in full.signals:
         np.testing.assert_array_equal(log[name], full[name][:, :n])
 
 
 @pytest.mark.parametrize("delay_s", np.random.default_rng(2).uniform(0.0, 1.0, 2).round(2).tolist())
-def test_sigkill_leaves_a_recoverable_prefix(tmp_path, uncut, delay_s):
+def test_sigkill_leaves_a_recoverable_prefix(tmp_path, delay_s):
     proc = simpilot("run", SMALL, "--duration", LONG_S, "--seed", 4, "--log", "k.mcap", cwd=tmp_path)
     partial = tmp_path / "k.mcap.partial"
     wait_for_ticks(partial)
@@ -80,7 +76,7 @@ def test_sigkill_leaves_a_recoverable_prefix(tmp_path, uncut, delay_s):
     got = read_log(partial)
     assert got.recovered and "complete tick(s) recovered" in got.recovered
     assert got.metadata["seed"] == "4" and got.metadata["status"] == "running"
-    assert_prefix(got, uncut)
+    assert_prefix(got, tmp_path / "uncut")
     path, fixed = recover(partial)
     assert path == tmp_path / "k.mcap" and not partial.exists()
     assert fixed.recovered is None and fixed.metadata["status"] == "recovered"
@@ -88,7 +84,7 @@ def test_sigkill_leaves_a_recoverable_prefix(tmp_path, uncut, delay_s):
     np.testing.assert_array_equal(fixed["error_deg"], got["error_deg"])
 
 
-def test_sigterm_finalises_the_log_as_interrupted(tmp_path, uncut):
+def test_sigterm_finalises_the_log_as_interrupted(tmp_path):
     proc = simpilot("run", SMALL, "--duration", LONG_S, "--seed", 4, "--log", "t.mcap", cwd=tmp_path)
     wait_for_ticks(tmp_path / "t.mcap.partial")
     proc.terminate()
@@ -97,13 +93,14 @@ def test_sigterm_finalises_the_log_as_interrupted(tmp_path, uncut):
     assert "interrupted (SIGTERM)" in out and "Traceback" not in err
     got = read_log(tmp_path / "t.mcap")
     assert got.recovered is None and got.metadata["status"] == "interrupted"
-    assert_prefix(got, uncut)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.mcap"]
+    assert_prefix(got, tmp_path / "uncut")
 
 
 def test_two_writers_of_one_log(tmp_path):
-    """--overwrite: the second is refused while the first writes; without it: the next free name."""
-    first = simpilot("run", SMALL, "--duration", LONG_S, "--log", "w.mcap", "--overwrite", cwd=tmp_path)
+    """--overwrite: the second is refused while the first writes; without it: the next free name (the first paced
+    to the clock: it holds its log without taking a core from the other tests)."""
+    first = simpilot("run", SMALL, "--duration", LONG_S, "--log", "w.mcap", "--overwrite", "--realtime", cwd=tmp_path)
     wait_for_ticks(tmp_path / "w.mcap.partial", min_bytes=1)
     second = simpilot("run", SMALL, "--duration", "6", "--log", "w.mcap", "--overwrite", cwd=tmp_path)
     _, err = second.communicate(timeout=60)

@@ -10,6 +10,8 @@ import pytest
 from simpilot.comparisons import hess, hess_statements as hs
 from tests.conftest import HESS
 
+pytestmark = pytest.mark.xdist_group("hess_statements")  # one worker builds `statements` once
+
 ISSUE_KEYS = {"K flat", "K/s rise", "K/s Pew", "K/s^2 first-order", "K/s(s-1) lead", "K/s(s-1) inner loops",
               "K/s(s-1) rate loop", "K/s(s-1) real switch", "peripheral hf_phase", "peripheral lf_phase", "peripheral wc",
               "peripheral pm", "peripheral lf_remnant", "peripheral P1", "peripheral K2", "peripheral K_e",
