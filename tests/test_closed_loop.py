@@ -30,4 +30,4 @@ def test_the_grid_integrals_in_blocks_are_the_whole_grids(small, monkeypatch, bl
                                  axis=0) / np.pi
     np.testing.assert_allclose(loop.disturbance_mean_squares(), whole_disturbance, rtol=1e-13, atol=0)
     np.testing.assert_allclose(loop.remnant_mean_squares(spectra), whole_remnant, rtol=1e-13, atol=0)
-    assert np.all(whole_disturbance[loop.names.index("error_deg")] > 0)
+    assert whole_disturbance[loop.names.index("error_deg")] > 0

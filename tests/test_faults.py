@@ -53,13 +53,14 @@ def wait_for_ticks(partial, min_bytes=150_000, timeout=60):
 def assert_prefix(log, folder):
     """`log` (cut) is a prefix of the uninterrupted run of the same seed, flown here in this process a second
     longer than the cut run got (the signals do not depend on the duration)."""
+    n = log.time_s.size
+    assert n > 0
     folder.mkdir()
     full_path = folder / "uncut.mcap"
-    duration = f"{log.time_s[-1] + 1.0:.2f}" if log.time_s.size else "1"
-    assert main(["run", str(SMALL), "--duration", duration, "--seed", "4", "--log", str(full_path)]) == 0
+    assert main(["run", str(SMALL), "--duration", f"{log.time_s[-1] + 1.0:.2f}", "--seed", "4", "--log",
+                 str(full_path)]) == 0
     full = read_log(full_path)
-    n = log.time_s.size
-    assert 0 < n < full.time_s.size
+    assert n < full.time_s.size
     np.testing.assert_array_equal(log.time_s, full.time_s[:n])
     for name in full.signals:
         np.testing.assert_array_equal(log[name], full[name][:, :n])
