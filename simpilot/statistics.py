@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import stdtrit
 
 
 @dataclass(frozen=True)
@@ -21,6 +20,8 @@ class Estimate:
 
 def half_width(sd: float, n: int, level: float = 0.95) -> float:
     """t_{(1+level)/2, n-1} sd / sqrt(n): the half-width of the Student-t interval of a mean of n samples."""
+    from scipy.special import stdtrit  # here: scipy.special's import would cost every run's start-up 35 ms
+
     return float(stdtrit(n - 1, 0.5 + level / 2) * sd / np.sqrt(n))  # stdtrit: the Student-t quantile
 
 

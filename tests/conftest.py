@@ -18,12 +18,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from simpilot import design_cache
+
+ROOT = Path(__file__).resolve().parents[1]
+# the designs the tests (and the commands they start) keep, beside pytest's own cache rather than in the home folder
+os.environ.setdefault(design_cache.CACHE_ENV, str(ROOT / ".pytest_cache" / "simpilot-designs"))
+
 from simpilot.linear.model_file import load_model_file
 from simpilot.loop import Loop
 from simpilot.sinks.memory import MemoryRecorder
 from simpilot.task import load_task
 
-ROOT = Path(__file__).resolve().parents[1]
 TASK = ROOT / "tasks" / "f14_tracking.toml"
 AIRCRAFT = ROOT / "aircraft" / "f14_tracking.toml"
 FILTER = ROOT / "tasks" / "reticle_filter.toml"

@@ -4,7 +4,7 @@ import os
 import subprocess
 import sys
 
-from simpilot import catalogue
+from simpilot import catalogue, design_cache
 from simpilot.comparisons import COMPARISONS
 from simpilot.disturbances import make_disturbance
 from simpilot.pilots import PILOTS
@@ -46,6 +46,18 @@ def test_a_run_imports_only_what_it_uses():
     structural = "assert main(['predict', 'tasks/lab_ks_tracking.toml', '--pilot', 'structural']) == 0"
     assert loaded(f"import os; os.chdir({str(ROOT)!r}); {code}", RUN_DENIED,
                   (structural, STRUCTURAL_DENIED)) == [[], []]
+
+
+def test_a_run_whose_designs_are_kept_imports_no_optimiser(tmp_path):
+    """The second run of a task finds its sines and its adapted crossover pilot in the design cache, and so does
+    not import scipy.optimize (nor scipy.special, which only a confidence interval needs); the first one does."""
+    code = (f"import os; os.chdir({str(ROOT)!r}); os.environ[{design_cache.CACHE_ENV!r}] = {str(tmp_path)!r}; "
+            "from simpilot.cli import main; "
+            "assert main(['run', 'tasks/f14_tracking.toml', '--duration', '1', '--no-log']) == 0")
+    names = ("scipy.optimize", "scipy.special")
+    assert loaded(code, names) == ["scipy.optimize", "scipy.special"]
+    assert sorted(p.parent.name for p in tmp_path.rglob("*.json")) == ["crossover", "sines"]
+    assert loaded(code, names) == []
 
 
 def test_the_catalogue_names_what_the_registries_hold():

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
-from scipy import optimize
 
 from ..errors import ConfigError
 from ..linear.resolvent import Resolvent
@@ -147,6 +146,8 @@ class ShapingFilter:
 
     def band_edge(self, power_fraction: float) -> float:
         """Frequency below which `power_fraction` of the variance lies."""
+        from scipy import optimize  # here: its import costs a run more than its design (`design_cache`)
+
         total = self.variance()
         f = lambda w: self.band_power(0.0, w) - power_fraction * total  # noqa: E731
         hi = 1.0

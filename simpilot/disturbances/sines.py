@@ -14,6 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import design_cache
 from ..errors import ConfigError
 from ..signals import Signal
 from .shaping_filter import DisturbanceModel, ShapingFilter
@@ -53,6 +54,25 @@ def design_sines(
         raise ConfigError(f"band_power_fraction must be in (0, 1), got {band_power_fraction}")
     if spacing not in SPACINGS:
         raise ConfigError(f"unknown sines spacing {spacing!r}; known: {', '.join(SPACINGS)}")
+    return design_cache.cached("sines", (filt, n_sines, float(period_s), float(band_power_fraction), spacing),
+                               lambda: _spread(filt, n_sines, period_s, band_power_fraction, spacing),
+                               _encode, _decode)
+
+
+def _encode(d: SinesDesign) -> dict:
+    return {"harmonics": d.harmonics.tolist(), "omega_rad_s": d.omega_rad_s.tolist(), "amplitude": d.amplitude.tolist(),
+            "band_edges_rad_s": d.band_edges_rad_s.tolist(), "period_s": d.period_s}
+
+
+def _decode(kept: dict) -> SinesDesign:
+    return SinesDesign(np.array(kept["harmonics"], int), np.array(kept["omega_rad_s"], float),
+                       np.array(kept["amplitude"], float), np.array(kept["band_edges_rad_s"], float),
+                       float(kept["period_s"]))
+
+
+def _spread(filt: ShapingFilter, n_sines: int, period_s: float, band_power_fraction: float,
+            spacing: str) -> SinesDesign:
+    """`design_sines` without its checks and its cache."""
     w0 = 2 * np.pi / period_s
     if spacing == "log":
         k_top = max(n_sines, int(np.ceil(filt.band_edge(band_power_fraction) / w0)))

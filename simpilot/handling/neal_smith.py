@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy import optimize
 
 from .criteria import CriterionUndefined, closed_loop
 
@@ -90,6 +89,8 @@ def neal_smith(omega: np.ndarray, Y_c: Callable[[np.ndarray], np.ndarray], bandw
         if d is None:
             return 1e6
         return d[3].resonant_peak_db + 100.0 * max(0.0, droop_limit_db - d[3].droop_db)
+
+    from scipy import optimize  # here: `handling.axis` (on every run's path) imports this module
 
     grid = np.arange(COMPENSATION_RANGE_DEG[0], COMPENSATION_RANGE_DEG[1] + 0.5, 1.0)
     costs = np.array([cost(p) for p in grid])

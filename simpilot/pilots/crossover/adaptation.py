@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy import optimize
 
 from ...errors import NumericalError
 
@@ -69,6 +68,8 @@ def _lead_lag(T_L: float, T_I: float, w: np.ndarray) -> np.ndarray:
 
 def _flattening(err: Callable[[float], float], w_c: float) -> float:
     """The time constant T (log-searched over [0.01, 100] / w_c) at which err(log T) = 0, or where |err| is least."""
+    from scipy import optimize  # here: its import costs a run more than its design (`design_cache`)
+
     lo, hi = np.log(0.01 / w_c), np.log(100 / w_c)
     if err(lo) * err(hi) < 0:
         return float(np.exp(optimize.brentq(err, lo, hi, xtol=1e-10)))
@@ -125,6 +126,8 @@ def adapt(Y_c: Callable[[np.ndarray], np.ndarray], delay_s: float, rules: Rules 
         if w_c not in margins:
             margins[w_c] = loop(w_c)[4] - rules.phase_margin_deg
         return margins[w_c]
+
+    from scipy import optimize
 
     grid = np.geomspace(rules.max_crossover_rad_s, rules.min_crossover_rad_s, 121)
     previous, reached = None, False

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 
+from ... import design_cache
 from ...blocks import Needs
 from ...closed_loop import FrequencyLoop, discrete_loop, element_delay_s, element_response
 from ...decomposition import SpectralModel
@@ -13,7 +16,7 @@ from ...plant import DesignPlant
 from ...prediction import Prediction, with_exact_loop
 from ...signals import column_index
 from ...errors import NumericalError
-from .adaptation import adapt
+from .adaptation import Adapted, adapt
 from .model import CrossoverAxis
 from .reading import AdaptiveAxis, CrossoverSettings
 
@@ -111,9 +114,32 @@ SLOWEST_MODE_RAD_S = 0.01
 
 def design(plant: DesignPlant, settings: CrossoverSettings, dt: float) -> CrossoverPilot:
     """The channels, an adaptive axis's by McRuer's rules on its element -(d display / d control) with the other
-    controls at trim (`adaptation.adapt`; a transport delay the display sees counted with the pilot's); refused when
-    the loop they close together is unstable."""
-    axes, adapted = [], {}
+    controls at trim (`adaptation.adapt`, kept by `design_cache`; a transport delay the display sees counted with the
+    pilot's); refused when the loop they close together is unstable."""
+    s = plant.signals
+    adapted = design_cache.cached(
+        "crossover", (plant.vehicle, plant.disturbance, s.vehicle, s.disturbance, s.controls, s.derived, plant.controls,
+                      settings, float(dt)),
+        lambda: _adapt_axes(plant, settings, dt), _encode, _decode)
+    axes = []
+    for a in settings.axes:
+        if isinstance(a, AdaptiveAxis):
+            r = adapted[(a.display, a.control)]
+            a = CrossoverAxis(a.display, a.control, r.gain, r.lead_s, r.lag_s, a.delay_s)
+        axes.append(a)
+    displays = tuple(dict.fromkeys(a.display for a in axes))
+    pilot = CrossoverPilot(axes, plant.controls, dt, plant.display_offsets(displays), adapted)
+    if adapted:
+        loop = discrete_loop(plant, pilot.displays, pilot.discrete_system(), dt)
+        if loop.spectral_radius() >= 1:
+            raise NumericalError("crossover pilot: the axes adapted one at a time by McRuer's rules "
+                                 f"({', '.join(f'{d}->{c}' for d, c in adapted)}) make an unstable loop together")
+    return pilot
+
+
+def _adapt_axes(plant: DesignPlant, settings: CrossoverSettings, dt: float) -> dict[tuple[str, str], Adapted]:
+    """McRuer's rules on each adaptive axis, its own loop checked stable (`design` without its cache)."""
+    adapted = {}
     for a in settings.axes:
         if isinstance(a, AdaptiveAxis):
             de = element_response(plant, a.display, a.control)
@@ -125,18 +151,16 @@ def design(plant: DesignPlant, settings: CrossoverSettings, dt: float) -> Crosso
 
             try:
                 tau = element_delay_s(plant, a.display, a.control)
-                r = adapt(lambda w, de=de, tau=tau: -de(w) * np.exp(1j * np.asarray(w) * tau),
-                          a.delay_s + tau, settings.rules, stable)
+                element = lambda w, de=de, tau=tau: -de(w) * np.exp(1j * np.asarray(w) * tau)  # noqa: E731
+                adapted[(a.display, a.control)] = adapt(element, a.delay_s + tau, settings.rules, stable)
             except NumericalError as exc:
                 raise NumericalError(f"crossover axis {a.display}->{a.control}: {exc}") from None
-            adapted[(a.display, a.control)] = r
-            a = CrossoverAxis(a.display, a.control, r.gain, r.lead_s, r.lag_s, a.delay_s)
-        axes.append(a)
-    displays = tuple(dict.fromkeys(a.display for a in axes))
-    pilot = CrossoverPilot(axes, plant.controls, dt, plant.display_offsets(displays), adapted)
-    if adapted:
-        loop = discrete_loop(plant, pilot.displays, pilot.discrete_system(), dt)
-        if loop.spectral_radius() >= 1:
-            raise NumericalError("crossover pilot: the axes adapted one at a time by McRuer's rules "
-                                 f"({', '.join(f'{d}->{c}' for d, c in adapted)}) make an unstable loop together")
-    return pilot
+    return adapted
+
+
+def _encode(adapted: dict[tuple[str, str], Adapted]) -> list:
+    return [[d, c, {f.name: float(getattr(r, f.name)) for f in fields(Adapted)}] for (d, c), r in adapted.items()]
+
+
+def _decode(kept: list) -> dict[tuple[str, str], Adapted]:
+    return {(d, c): Adapted(**{f.name: float(r[f.name]) for f in fields(Adapted)}) for d, c, r in kept}
