@@ -8,6 +8,7 @@ import pytest
 import scipy.linalg
 
 import simpilot.linear.discrete as discrete
+from simpilot.errors import NumericalError
 from simpilot.closed_loop import DiscreteLoop, discrete_loop, loop_plant
 from simpilot.linear.discrete import discrete_lyapunov, feedback, stationary_covariance
 from simpilot.task import load_task
@@ -59,6 +60,47 @@ def test_the_radius_read_from_the_sums_last_power_is_the_eigenvalues(lab_loop, m
     assert not calls  # read from the power, not from the eigenvalues
     stationary_covariance(ring, np.eye(60))
     assert len(calls) == 1
+
+
+def _slow_among_fast(radius: float, n: int = 300) -> tuple[np.ndarray, np.ndarray]:
+    """(M, N): a slow complex pair of `radius`, a slow real mode and n - 3 fast ones, in a non-normal basis T; N
+    reaches the slow modes 1e-4 as strongly as the fast ones (their variance a small share of the whole)."""
+    rng = np.random.default_rng(5)
+    theta = 0.05
+    slow = radius * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    T = np.eye(n) + 0.3 * rng.standard_normal((n, n)) / np.sqrt(n)
+    M = T @ scipy.linalg.block_diag(slow, [[0.998]], np.diag(rng.uniform(-0.9, 0.9, n - 3))) @ np.linalg.inv(T)
+    N = rng.standard_normal((n, 5))
+    N[:3] *= 1e-4
+    return M, T @ N
+
+
+def test_the_low_rank_tail_is_the_doubling_to_rounding(monkeypatch):
+    """Once M^(2^k) has only its slow modes left and the sum's steps add little, the rest of the sum is a small
+    Lyapunov equation on A's range: the same P (to 1e-13 of its largest entry) and radius (to 1e-12) as doubling
+    to the end, and the equation's residual at rounding."""
+    M, N = _slow_among_fast(0.9995)
+    taken, low_rank_tail = [], discrete._low_rank_tail
+
+    def counted(A, P, power):
+        tail = low_rank_tail(A, P, power)
+        if tail is not None:
+            taken.append(power)
+        return tail
+
+    monkeypatch.setattr(discrete, "_low_rank_tail", counted)
+    P, rho = stationary_covariance(M, N @ N.T)
+    assert len(taken) == 1 and taken[0] < 2**12  # well before the slow pair decays (2^15 ticks)
+    monkeypatch.setattr(discrete, "LOW_RANK_MIN_STATES", M.shape[0] + 1)
+    doubled, rho_doubled = stationary_covariance(M, N @ N.T)
+    assert np.max(np.abs(P - doubled)) <= 1e-13 * np.max(np.abs(doubled))
+    assert rho == pytest.approx(rho_doubled, rel=1e-12) and rho == pytest.approx(_radius(M), rel=1e-12)
+    np.testing.assert_allclose(M @ P @ M.T + N @ N.T, P, rtol=0, atol=1e-14 * np.max(np.abs(P)))
+
+
+def test_an_unstable_loop_is_refused_with_its_radius():
+    with pytest.raises(NumericalError, match=r"the discrete loop is unstable \(spectral radius 1.000200\)"):
+        stationary_covariance(_slow_among_fast(1.0002)[0], np.eye(300))
 
 
 def test_the_loop_keeps_what_the_noises_reach_and_a_signal_sees():

@@ -146,15 +146,23 @@ def stationary_covariance(M: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, flo
     0.99996). The sum settling with A = M^(2^k) decayed shows M stable without its eigenvalues (which cost as much
     as the sum), and rho is then read from A (`_radius_from_power`); only a sum that does not settle, or settles
     with A not decayed (a mode Q does not reach), has its eigenvalues computed, to tell instability from a slow
-    mode. A is sparse while it has few entries (`SPARSE_DENSITY`: A P A' = A (A P)' for P symmetric)."""
+    mode. A is sparse while it has few entries (`SPARSE_DENSITY`: A P A' = A (A P)' for P symmetric). Once a step
+    adds at most LOW_RANK_TAIL of P, a dense A of a large M is tried for a low rank, its slow modes alone left
+    (`_low_rank_tail`: the rest of the sum as a small equation)."""
     P, A = 0.5 * (Q + Q.T), _sparse_while_few(scipy.sparse.csr_array(M))
+    share = np.inf  # of the last step in P (largest entries)
     with np.errstate(over="ignore", invalid="ignore"):
-        for _ in range(64):  # rho^(2^64) is negligible for any rho < 1 a double can hold
+        for k in range(64):  # rho^(2^64) is negligible for any rho < 1 a double can hold
+            if share <= LOW_RANK_TAIL and not scipy.sparse.issparse(A) and A.shape[0] >= LOW_RANK_MIN_STATES:
+                tail = _low_rank_tail(A, P, 2**k)
+                if tail is not None:
+                    return tail
             step = A @ (A @ P).T if scipy.sparse.issparse(A) else A @ P @ A.T
             P = P + step
             if not np.all(np.isfinite(P)):
                 break
-            if not np.any(step) or np.max(np.abs(step)) <= 1e-17 * np.max(np.abs(P)):
+            share = np.max(np.abs(step)) / np.max(np.abs(P)) if np.any(step) else 0.0
+            if share <= 1e-17:
                 A = _sparse_while_few(A @ A)
                 decayed = (abs(A).max() if A.shape[0] else 0.0) <= DECAYED
                 rho = _radius_from_power(M, A) if decayed else None
@@ -168,6 +176,55 @@ def stationary_covariance(M: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, flo
     if rho >= 1:
         raise NumericalError(f"the discrete loop is unstable (spectral radius {rho:.6f})")
     raise NumericalError(f"the discrete Lyapunov sum did not converge (spectral radius {rho:.12f})")
+
+
+#: `_low_rank_tail`: the smallest M it is tried on (below, a dense doubling step costs little), the most directions of
+#: A's range it samples, the pivots of their QR it keeps (relative to the first: all but rounding's), and the residual
+#: |A - Q Q' A| it accepts (relative to |A|)
+LOW_RANK_MIN_STATES, LOW_RANK_DIRECTIONS, LOW_RANK_PIVOT, LOW_RANK_EPS = 200, 128, 1e-15, 1e-13
+#: below this spectral radius of the tail's B = M^(2^k) on its range, the modes left have decayed, and M's radius
+#: (B's to the power 2^-k) would be read from rounding: the doubling goes on
+LOW_RANK_RESOLVED = 1e-3
+#: the largest share of P (largest entries) the low-rank tail may carry: the small equation is solved to about 1e-10 of
+#: itself where the slow modes are far from normal (the hover's OCM loop against an 80-bit doubling: 1e-10 at power
+#: 128, its tail all of a position's variance; 4e-13 at 2048, share 2e-5; the doubling to the end 8e-14)
+LOW_RANK_TAIL = 5e-5
+
+
+def _low_rank_tail(A: np.ndarray, P: np.ndarray, power: int) -> tuple[np.ndarray, float] | None:
+    """(P_inf, rho) from P = sum_{i < power} M^i Q M'^i and A = M^power when A has a low numerical rank (its fast
+    modes decayed): with Q_r an orthonormal basis of A's range (A = Q_r C to LOW_RANK_EPS, C = Q_r' A) the rest of
+    the sum is sum_{m >= 1} A^m P A'^m = Q_r X Q_r', X = B X B' + C P C' with B = C Q_r (r x r: `stationary_covariance`
+    again), and rho(M) = rho(B)^(1 / power). The hover's 863-state OCM loop: rank 50 at power 2048, its last six dense
+    doubling steps (each three 863^3 products) replaced. None when A's sampled range takes all LOW_RANK_DIRECTIONS, the
+    residual is larger, B is not stable, its radius is below LOW_RANK_RESOLVED or the tail's share above LOW_RANK_TAIL."""
+    n = A.shape[0]
+    p = min(LOW_RANK_DIRECTIONS, n // 4)
+    Y = A @ np.random.default_rng(0).standard_normal((n, p))
+    basis, R, _ = scipy.linalg.qr(Y, mode="economic", pivoting=True)
+    pivots = np.abs(np.diag(R))
+    if not pivots[0] > 0:
+        return None
+    r = int(np.sum(pivots > LOW_RANK_PIVOT * pivots[0]))
+    if r == p:
+        return None
+    basis = basis[:, :r]
+    C = basis.T @ A
+    W = C @ P @ C.T  # the tail's first term is basis W basis': its diagonal bounds the tail's from below
+    if np.max(np.einsum("ij,jk,ik->i", basis, W, basis)) > LOW_RANK_TAIL * np.max(np.abs(P)):
+        return None
+    if np.max(np.abs(A - basis @ C)) > LOW_RANK_EPS * np.max(np.abs(A)):
+        return None
+    B = C @ basis
+    try:
+        X, rho_B = stationary_covariance(B, W)
+    except NumericalError:
+        return None
+    tail = basis @ X @ basis.T
+    if rho_B < LOW_RANK_RESOLVED or np.max(np.abs(tail)) > LOW_RANK_TAIL * np.max(np.abs(P + tail)):
+        return None
+    P = P + tail
+    return 0.5 * (P + P.T), float(rho_B ** (1.0 / power))
 
 
 #: `_radius_from_power`: the most directions of A's range it samples, the pivots of their QR it keeps (relative to
