@@ -195,7 +195,7 @@ def _low_rank_tail(A: np.ndarray, P: np.ndarray, power: int) -> tuple[np.ndarray
     """(P_inf, rho) from P = sum_{i < power} M^i Q M'^i and A = M^power when A has a low numerical rank (its fast
     modes decayed): with Q_r an orthonormal basis of A's range (A = Q_r C to LOW_RANK_EPS, C = Q_r' A) the rest of
     the sum is sum_{m >= 1} A^m P A'^m = Q_r X Q_r', X = B X B' + C P C' with B = C Q_r (r x r: `stationary_covariance`
-    again), and rho(M) = rho(B)^(1 / power). The hover's 863-state OCM loop: rank 50 at power 2048, its last six dense
+    again), and rho(M) = rho(B)^(1 / power). The hover's 863-state OCM loop: rank 48 at power 4096, its last five dense
     doubling steps (each three 863^3 products) replaced. None when A's sampled range takes all LOW_RANK_DIRECTIONS, the
     residual is larger, B is not stable, its radius is below LOW_RANK_RESOLVED or the tail's share above LOW_RANK_TAIL."""
     n = A.shape[0]
