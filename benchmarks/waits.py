@@ -83,7 +83,9 @@ ROWS = {
 def _environment(tree: Path, design_cache: str | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), SDL_VIDEODRIVER="dummy")
     env.pop(CACHE_ENV, None)
-    return env if design_cache is None else dict(env, **{CACHE_ENV: design_cache})
+    if design_cache is not None:
+        env[CACHE_ENV] = design_cache
+    return env
 
 
 def measure(tree: Path, kind: str, args: list[str], design_cache: str) -> tuple[float, int]:

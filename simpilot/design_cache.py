@@ -102,16 +102,21 @@ def cached(kind: str, inputs: tuple, compute: Callable[[], T], encode: Callable[
         except (OSError, ValueError, KeyError, TypeError, IndexError):
             pass
     text = json.dumps(encode(compute()))
-    if path is None:
-        return decode(json.loads(text))
+    if path is not None:
+        _keep(path, text)
+    return decode(json.loads(text))
+
+
+def _keep(path: Path, text: str) -> None:
+    """Write `text` to `path` whole or not at all (a temporary file renamed, also with two runs writing at once);
+    a folder that cannot be written is left as it is."""
     part = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".part", delete=False) as f:
             part = f.name
             f.write(text)
-        os.replace(part, path)  # whole or not at all, also with two runs writing at once
+        os.replace(part, path)
     except OSError:
         if part is not None:
             Path(part).unlink(missing_ok=True)
-    return decode(json.loads(text))

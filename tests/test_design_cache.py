@@ -95,6 +95,9 @@ def test_a_cache_it_cannot_use_costs_only_time(task, tmp_path, monkeypatch, wher
     blocked.write_text("not a folder")
     monkeypatch.setenv(design_cache.CACHE_ENV, {"off": "off", "a file": str(blocked)}.get(where, str(tmp_path)))
     if where == "no source":
-        monkeypatch.setattr(design_cache, "code_version", lambda: (_ for _ in ()).throw(PermissionError(13, "no")))
+        def unreadable():
+            raise PermissionError(13, "Permission denied")
+
+        monkeypatch.setattr(design_cache, "code_version", unreadable)
     assert_same(sines(task), computed)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["blocked"]

@@ -198,15 +198,9 @@ def _low_rank_tail(A: np.ndarray, P: np.ndarray, power: int) -> tuple[np.ndarray
     again), and rho(M) = rho(B)^(1 / power). The hover's 863-state OCM loop: rank 48 at power 4096, its last five dense
     doubling steps (each three 863^3 products) replaced. None when A's sampled range takes all LOW_RANK_DIRECTIONS, the
     residual is larger, B is not stable, its radius is below LOW_RANK_RESOLVED or the tail's share above LOW_RANK_TAIL."""
-    n = A.shape[0]
-    p = min(LOW_RANK_DIRECTIONS, n // 4)
-    Y = A @ np.random.default_rng(0).standard_normal((n, p))
-    basis, R, _ = scipy.linalg.qr(Y, mode="economic", pivoting=True)
-    pivots = np.abs(np.diag(R))
-    if not pivots[0] > 0:
-        return None
-    r = int(np.sum(pivots > LOW_RANK_PIVOT * pivots[0]))
-    if r == p:
+    p = min(LOW_RANK_DIRECTIONS, A.shape[0] // 4)
+    basis, r = _sampled_range(A, p, LOW_RANK_PIVOT)
+    if r == 0 or r == p:
         return None
     basis = basis[:, :r]
     C = basis.T @ A
@@ -244,10 +238,7 @@ def _radius_from_power(M: np.ndarray, A) -> float | None:
     p = min(n, RITZ_DIRECTIONS)
     if not p:
         return None
-    Y = A @ np.random.default_rng(0).standard_normal((n, p))
-    Q, R, _ = scipy.linalg.qr(Y, mode="economic", pivoting=True)
-    pivots = np.abs(np.diag(R))
-    rank = int(np.sum(pivots > RANGE_EPS * pivots[0])) if pivots[0] > 0 else 0
+    Q, rank = _sampled_range(A, p, RANGE_EPS)
     if rank == 0 or (rank == p < n):
         return None
     Q = Q[:, :rank]
@@ -256,6 +247,15 @@ def _radius_from_power(M: np.ndarray, A) -> float | None:
     if np.linalg.norm(MQ - Q @ B) > INVARIANT_EPS * np.linalg.norm(M):
         return None
     return float(np.max(np.abs(np.linalg.eigvals(B))))
+
+
+def _sampled_range(A: np.ndarray, directions: int, eps: float) -> tuple[np.ndarray, int]:
+    """(Q, r): the pivoted QR of A times `directions` fixed random vectors (seed 0), the first r columns of Q an
+    orthonormal basis of A's range, r the pivots above eps of the first (0 when A is zero)."""
+    Y = A @ np.random.default_rng(0).standard_normal((A.shape[0], directions))
+    Q, R, _ = scipy.linalg.qr(Y, mode="economic", pivoting=True)
+    pivots = np.abs(np.diag(R))
+    return Q, int(np.sum(pivots > eps * pivots[0])) if pivots[0] > 0 else 0
 
 
 def _sparse_while_few(A):
